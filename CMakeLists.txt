@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.20)
+project(granprobe VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Portable optimisation: x86-64-v2, no -ffast-math (determinism and NaN checks).
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-march=x86-64-v2)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# ---- dependencies (Debian packages; scripts/setup-deps.sh installs them) ----
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CLI11 REQUIRED)
+find_package(toml11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# SuiteSparse 5.x ships no CMake config: find the libraries directly.
+find_path(SUITESPARSE_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+foreach(lib cholmod umfpack klu amd colamd camd ccolamd btf suitesparseconfig)
+  find_library(SUITESPARSE_${lib}_LIBRARY ${lib} REQUIRED)
+  list(APPEND SUITESPARSE_LIBRARIES ${SUITESPARSE_${lib}_LIBRARY})
+endforeach()
+add_library(suitesparse INTERFACE)
+target_include_directories(suitesparse INTERFACE ${SUITESPARSE_INCLUDE_DIR})
+target_link_libraries(suitesparse INTERFACE ${SUITESPARSE_LIBRARIES})
+
+# The interpreter that has matplotlib: Debian's, not whatever is first on PATH.
+find_program(GRANPROBE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT GRANPROBE_PLOT_PYTHON)
+  set(GRANPROBE_PLOT_PYTHON ${Python3_EXECUTABLE})
+endif()
+
+# ---- the library: every .cpp under src/ (except the CLI) and solvers/ ----
+file(GLOB_RECURSE GRANPROBE_LIB_SOURCES CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/src/model/*.cpp ${PROJECT_SOURCE_DIR}/src/io/*.cpp
+  ${PROJECT_SOURCE_DIR}/src/analysis/*.cpp ${PROJECT_SOURCE_DIR}/src/protocols/*.cpp
+  ${PROJECT_SOURCE_DIR}/solvers/*.cpp)
+add_library(granprobe_lib STATIC ${GRANPROBE_LIB_SOURCES})
+target_include_directories(granprobe_lib PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_VERSION="${PROJECT_VERSION}"
+  GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}")
+target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} suitesparse
+  PkgConfig::NLOPT PkgConfig::IPOPT nlohmann_json::nlohmann_json toml11::toml11)
+
+file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
+add_executable(granprobe ${GRANPROBE_CLI_SOURCES})
+target_link_libraries(granprobe PRIVATE granprobe_lib CLI11::CLI11)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,70 @@
+#include "src/cli/common.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <sstream>
+
+#include "src/model/error.h"
+
+namespace granprobe::cli {
+
+namespace {
+std::string& CommandLineStorage() {
+  static std::string line;
+  return line;
+}
+}  // namespace
+
+std::vector<double> ParseList(const std::string& text, const std::string& what) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    size_t pos = 0;
+    double x = 0;
+    try {
+      x = std::stod(item, &pos);
+    } catch (...) {
+      throw InputError(what + ": cannot parse '" + item + "' as a number");
+    }
+    while (pos < item.size() && std::isspace(static_cast<unsigned char>(item[pos]))) ++pos;
+    Require(pos == item.size(), what + ": cannot parse '" + item + "' as a number");
+    Require(std::isfinite(x), what + ": '" + item + "' is not finite");
+    out.push_back(x);
+  }
+  Require(!out.empty(), what + ": empty list");
+  return out;
+}
+
+std::array<double, 3> ParseTriple(const std::string& text, const std::string& what) {
+  const auto v = ParseList(text, what);
+  Require(v.size() == 3, what + ": expected three comma-separated numbers, got '" + text + "'");
+  return {v[0], v[1], v[2]};
+}
+
+const std::string& CommandLine() { return CommandLineStorage(); }
+
+void SetCommandLine(int argc, char** argv) {
+  std::string line = "granprobe";
+  for (int i = 1; i < argc; ++i) line += std::string(" ") + argv[i];
+  CommandLineStorage() = line;
+}
+
+Provenance MakeProvenance(std::uint64_t seed) {
+  Provenance p;
+  p.command = CommandLine();
+  p.version = GRANPROBE_VERSION;
+  p.seed = seed;
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  p.created = buf;
+  return p;
+}
+
+void PrintJson(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
+
+}  // namespace granprobe::cli

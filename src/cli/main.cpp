@@ -1,0 +1,33 @@
+// granprobe: incremental response of 2D granular packings. One subcommand per file.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "src/cli/commands.h"
+#include "src/cli/common.h"
+#include "src/model/error.h"
+
+int main(int argc, char** argv) {
+  using namespace granprobe;
+  CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", GRANPROBE_VERSION);
+  // (subcommands registered here, one line each)
+  cli::SetCommandLine(argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : cli::kExitBadInput;
+  } catch (const InputError& e) {
+    std::cerr << "granprobe: error: " << e.what() << std::endl;
+    return cli::kExitBadInput;
+  } catch (const cli::SolverFailure& e) {
+    std::cerr << "granprobe: solver failure: " << e.what() << std::endl;
+    return cli::kExitSolverFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "granprobe: internal error: " << e.what() << std::endl;
+    return cli::kExitSolverFailure;
+  }
+  return 0;
+}

@@ -1,0 +1,60 @@
+// Observables of a state (DESIGN.md §1–§2): Love stress, small strain, solid fraction,
+// coordination, rattlers, equilibrium residuals. Stresses compressive positive, in units of P;
+// 3-vectors (x11, x22, √2·x12).
+#pragma once
+#include <vector>
+
+#include "src/model/state.h"
+
+namespace granprobe {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+// 3-vector notation of a symmetric tensor, and back.
+inline Vec3 ToVec3(const Mat2& t) { return Vec3(t(0, 0), t(1, 1), std::sqrt(2.0) * 0.5 * (t(0, 1) + t(1, 0))); }
+inline Mat2 FromVec3(const Vec3& v) {
+  Mat2 t;
+  t << v[0], v[2] / std::sqrt(2.0), v[2] / std::sqrt(2.0), v[1];
+  return t;
+}
+
+// Love stress σ = (1/A) Σ_c f_c ⊗ r_ij from the stored contact forces (2×2, not symmetrised).
+Mat2 LoveStress(const State& state);
+// Symmetric Love stress in 3-vector notation.
+inline Vec3 StressVec3(const State& state) { return ToVec3(LoveStress(state)); }
+
+// Small strain relative to the reference cell: ε = −sym(h·h₀⁻¹ − I), 3-vector.
+Vec3 StrainVec3(const Cell& cell, const Cell& reference);
+
+double SolidFraction(const State& state);
+
+// Rattlers: iterative removal of disks with fewer than 3 (μ = 0) or 2 (μ > 0) force-carrying
+// contacts (F_N > 0) with non-rattlers. Returns a flag per disk.
+std::vector<bool> FindRattlers(const State& state);
+
+struct Coordination {
+  double z = 0;           // 2·(contacts)/N, all contacts
+  double z_backbone = 0;  // 2·(force-carrying contacts among non-rattlers)/(non-rattlers)
+  int n_rattlers = 0;
+  int n_contacts = 0;
+  int n_backbone_contacts = 0;
+};
+Coordination ComputeCoordination(const State& state, const std::vector<bool>& rattler);
+
+// Equilibrium residuals of DESIGN.md §2 (contact forces only, static configuration):
+// max |F| over non-rattlers in P·d, max |Γ| in P·d², and |σ − σ_target| for the
+// stress-controlled components in P.
+struct Residuals {
+  double max_force = 0;
+  double max_moment = 0;
+  double max_stress_error = 0;
+  int worst_disk = -1;
+  double Max() const { return std::max(max_force, std::max(max_moment, max_stress_error)); }
+  bool Below(double tol) const { return max_force < tol && max_moment < tol && max_stress_error < tol; }
+};
+Residuals ComputeResiduals(const State& state, const std::vector<bool>& rattler);
+
+double SlidingFraction(const State& state);
+
+}  // namespace granprobe

@@ -1,0 +1,47 @@
+#include "src/model/state.h"
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "src/model/error.h"
+
+namespace granprobe {
+
+double State::Mass(int i) const { return params.density * std::numbers::pi * radius[i] * radius[i]; }
+
+void State::Resize(int n) {
+  radius.resize(n, 0.0);
+  s.resize(n, Vec2::Zero());
+  theta.resize(n, 0.0);
+  v.resize(n, Vec2::Zero());
+  omega.resize(n, 0.0);
+}
+
+void State::Validate() const {
+  params.Validate();
+  const size_t n = radius.size();
+  Require(n > 0, "state has no disks");
+  Require(s.size() == n && theta.size() == n && v.size() == n && omega.size() == n,
+          "state per-disk arrays have different lengths");
+  for (size_t i = 0; i < n; ++i) {
+    const std::string at = " of disk " + std::to_string(i);
+    Require(std::isfinite(radius[i]) && radius[i] > 0, "radius" + at + " must be finite and > 0");
+    Require(s[i].allFinite(), "position" + at + " is not finite");
+    Require(std::isfinite(theta[i]) && v[i].allFinite() && std::isfinite(omega[i]),
+            "rotation or velocity" + at + " is not finite");
+  }
+  for (size_t c = 0; c < contacts.size(); ++c) {
+    const Contact& ct = contacts[c];
+    const std::string at = " of contact " + std::to_string(c);
+    Require(ct.i >= 0 && ct.j >= 0 && ct.i < static_cast<int>(n) && ct.j < static_cast<int>(n) &&
+                ct.i != ct.j,
+            "disk index" + at + " out of range");
+    Require(std::isfinite(ct.delta) && std::isfinite(ct.fn) && std::isfinite(ct.ft),
+            "history or force" + at + " is not finite");
+  }
+  Require(cell_rate.allFinite(), "cell rate is not finite");
+  for (double x : control.value) Require(std::isfinite(x), "control value is not finite");
+}
+
+}  // namespace granprobe

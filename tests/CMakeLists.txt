@@ -1,0 +1,12 @@
+# One executable per tests/<module>_test.cpp; ctest discovers each TEST.
+include(GoogleTest)
+file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)
+  target_link_libraries(${name} PRIVATE granprobe_lib GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE GRANPROBE_CLI="$<TARGET_FILE:granprobe>"
+    GRANPROBE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  add_dependencies(${name} granprobe)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()

@@ -1,0 +1,114 @@
+// Minimum image and neighbour search in sheared cells against brute force over images; the
+// Love stress of a compressed hexagonal lattice against its analytic value.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "src/model/contacts.h"
+#include "src/model/neighbors.h"
+#include "src/model/observables.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+Vec2 BruteForceMinimumImage(const Cell& cell, const Vec2& ds) {
+  Vec2 best = cell.h() * ds;
+  for (int a = -8; a <= 8; ++a)
+    for (int b = -8; b <= 8; ++b) {
+      const Vec2 r = cell.h() * (ds + Vec2(a, b));
+      if (r.squaredNorm() < best.squaredNorm()) best = r;
+    }
+  return best;
+}
+
+class ShearedCell : public ::testing::TestWithParam<double> {};
+
+TEST_P(ShearedCell, MinimumImageMatchesBruteForce) {
+  const Cell cell = Cell::FromLengths(10.0, 8.0, GetParam());
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Vec2 ds(u(rng), u(rng));
+    const Vec2 fast = cell.MinimumImage(ds), brute = BruteForceMinimumImage(cell, ds);
+    ASSERT_NEAR(fast.norm(), brute.norm(), 1e-12) << "ds = " << ds.transpose();
+  }
+}
+
+TEST_P(ShearedCell, NeighbourSearchMatchesBruteForce) {
+  Parameters p;
+  State st = testing::RandomGas(300, 0.4, 3, p);
+  const double l = st.cell.h()(0, 0);
+  Mat2 h;
+  h << l, GetParam() / 10.0 * l, 0, l;
+  st.cell = Cell(h);
+  const double skin = 0.3;
+  const auto pairs = FindPairs(st.cell, st.s, st.radius, skin);
+  size_t brute = 0;
+  for (int i = 0; i < st.NumDisks(); ++i)
+    for (int j = i + 1; j < st.NumDisks(); ++j)
+      if (BruteForceMinimumImage(st.cell, st.s[j] - st.s[i]).norm() < st.radius[i] + st.radius[j] + skin)
+        ++brute;
+  EXPECT_EQ(pairs.size(), brute);
+  for (const PairCandidate& pc : pairs) {
+    const Vec2 r = st.cell.h() * (st.s[pc.j] - st.s[pc.i] + pc.k.cast<double>());
+    EXPECT_LT(r.norm(), st.radius[pc.i] + st.radius[pc.j] + skin);
+    EXPECT_NEAR(r.norm(), BruteForceMinimumImage(st.cell, st.s[pc.j] - st.s[pc.i]).norm(), 1e-12);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shears, ShearedCell, ::testing::Values(0.0, 2.5, 5.0, 13.0, -27.0));
+
+TEST(Stress, CompressedHexagonalLatticeMatchesAnalytic) {
+  Parameters p;
+  const double r = 0.5, overlap = 1e-3;
+  State st = testing::HexagonalLattice(8, 8, r, overlap, p);
+  ASSERT_EQ(st.contacts.size(), 3u * 64);
+  const double a = 2 * r - overlap, f = p.kn * overlap;
+  const double expected = std::sqrt(3.0) * f / a;  // σ = √3 f/a · I
+  const Vec3 sigma = StressVec3(st);
+  EXPECT_NEAR(sigma[0] / expected, 1.0, 1e-12);
+  EXPECT_NEAR(sigma[1] / expected, 1.0, 1e-12);
+  EXPECT_NEAR(sigma[2], 0.0, 1e-9 * expected);
+  const auto rattler = FindRattlers(st);
+  const Coordination z = ComputeCoordination(st, rattler);
+  EXPECT_EQ(z.n_rattlers, 0);
+  EXPECT_DOUBLE_EQ(z.z, 6.0);
+  // A perfect lattice is in equilibrium.
+  EXPECT_LT(ComputeResiduals(st, rattler).max_force, 1e-9);
+}
+
+TEST(Strain, CompressiveStrainOfShrunkCell) {
+  const Cell ref = Cell::FromLengths(10, 10);
+  const Cell cur = Cell::FromLengths(9.99, 10.0, 0.02);
+  const Vec3 e = StrainVec3(cur, ref);
+  EXPECT_NEAR(e[0], 1e-3, 1e-15);
+  EXPECT_NEAR(e[1], 0.0, 1e-15);
+  EXPECT_NEAR(e[2], -std::sqrt(2.0) * 0.5 * 0.002, 1e-15);
+}
+
+TEST(Wrap, WrappingKeepsBranchVectors) {
+  Parameters p;
+  State st = testing::HexagonalLattice(6, 6, 0.5, 1e-3, p);
+  std::vector<Vec2> before;
+  for (const Contact& c : st.contacts) before.push_back(st.Branch(c));
+  for (auto& s : st.s) s += Vec2(0.73, -1.41);
+  WrapPositions(st);
+  for (size_t c = 0; c < st.contacts.size(); ++c)
+    EXPECT_NEAR((st.Branch(st.contacts[c]) - before[c]).norm(), 0.0, 1e-12);
+  for (const Vec2& s : st.s) EXPECT_TRUE(s.minCoeff() >= 0 && s.maxCoeff() < 1);
+}
+
+TEST(Rattlers, LooseDiskIsRattler) {
+  Parameters p;
+  p.mu = 0;
+  State st = testing::HexagonalLattice(6, 6, 0.5, 1e-3, p);
+  st.radius[7] = 0.3;  // shrunk: no contact
+  RefreshContacts(st);
+  const auto rattler = FindRattlers(st);
+  EXPECT_TRUE(rattler[7]);
+  EXPECT_EQ(ComputeCoordination(st, rattler).n_rattlers, 1);
+}
+
+}  // namespace
+}  // namespace granprobe

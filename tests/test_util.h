@@ -1,0 +1,33 @@
+// Fixtures shared by the tests: analytic lattices, random packings, running the CLI.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "src/model/state.h"
+
+namespace granprobe::testing {
+
+// Hexagonal (triangular) lattice of nx × ny equal disks of radius r, nearest-neighbour
+// distance a = 2r − overlap (ny even), in the rectangular cell (nx·a, ny·a·√3/2); contacts
+// refreshed from the geometry.
+State HexagonalLattice(int nx, int ny, double radius, double overlap, const Parameters& params);
+
+// Square lattice of nx × ny equal disks, spacing a = 2r − overlap.
+State SquareLattice(int nx, int ny, double radius, double overlap, const Parameters& params);
+
+// Random non-overlapping gas of n disks, diameters uniform in [0.7, 1.3], solid fraction phi,
+// square cell; deterministic in seed.
+State RandomGas(int n, double phi, std::uint64_t seed, const Parameters& params);
+
+struct CliResult {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+// Runs the granprobe executable with `args` (a shell-quoted string).
+CliResult RunCli(const std::string& args);
+
+// A fresh empty temporary directory for a test.
+std::string TempDir(const std::string& name);
+
+}  // namespace granprobe::testing
