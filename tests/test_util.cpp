@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "src/model/contacts.h"
+#include "src/protocols/random_gas.h"
 
 namespace granprobe::testing {
 
@@ -59,31 +60,11 @@ State SquareLattice(int nx, int ny, double radius, double overlap, const Paramet
 }
 
 State RandomGas(int n, double phi, std::uint64_t seed, const Parameters& params) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<double> radius(n);
-  double area = 0;
-  for (double& r : radius) {
-    r = 0.5 * (0.7 + 0.6 * u(rng));
-    area += M_PI * r * r;
-  }
-  const double l = std::sqrt(area / phi);
-  State st = Empty(n, params, Mat2::Identity() * l);
-  st.radius = radius;
-  for (int i = 0; i < n; ++i) {
-    for (int attempt = 0;; ++attempt) {
-      const Vec2 s(u(rng), u(rng));
-      bool ok = true;
-      for (int j = 0; j < i && ok; ++j)
-        ok = st.cell.MinimumImage(st.s[j] - s).norm() > radius[i] + radius[j];
-      if (ok) {
-        st.s[i] = s;
-        break;
-      }
-      if (attempt > 100000) std::abort();
-    }
-  }
-  return st;
+  RandomGasOptions o;
+  o.n = n;
+  o.solid_fraction = phi;
+  o.seed = seed;
+  return MakeRandomGas(o, params);
 }
 
 CliResult RunCli(const std::string& args) {

@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,9 @@ struct State {
   double time = 0.0;
   std::int64_t step = 0;
   Provenance provenance;
+  // Engine-specific data needed to continue a run bit-for-bit (e.g. a DEM's integrator
+  // state), stored as named 1-D datasets under /extra in the state file.
+  std::map<std::string, std::vector<double>> extra;
 
   int NumDisks() const { return static_cast<int>(radius.size()); }
   Vec2 Position(int i) const { return cell.ToReal(s[i]); }
