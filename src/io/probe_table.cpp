@@ -1,0 +1,96 @@
+#include "src/io/probe_table.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "src/io/atomic_file.h"
+#include "src/model/error.h"
+
+namespace granprobe {
+
+namespace {
+const char* kHeader =
+    "state,direction,label,alpha,k,dsig1,dsig2,dsig3,deps1,deps2,deps3,deps_e1,deps_e2,deps_e3,"
+    "deps_p1,deps_p2,deps_p3,solver,status,iterations,residual,n_sliding,n_opened,n_created,"
+    "n_rattlers_removed,seconds";
+
+void Put(std::ostream& out, const Vec3& v) { out << ',' << v[0] << ',' << v[1] << ',' << v[2]; }
+}  // namespace
+
+void WriteProbeTable(const std::string& path, const std::vector<ProbeRecord>& records) {
+  WriteTextAtomically(path, [&](std::ostream& out) {
+    out << kHeader << '\n';
+    for (const ProbeRecord& r : records) {
+      out << r.state << ',' << r.direction << ',' << r.label << ',' << r.alpha << ',' << r.k;
+      Put(out, r.dsig);
+      Put(out, r.deps);
+      Put(out, r.deps_e);
+      Put(out, r.deps_p);
+      out << ',' << r.solver << ',' << r.status << ',' << r.iterations << ',' << r.residual << ','
+          << r.n_sliding << ',' << r.n_opened << ',' << r.n_created << ',' << r.n_rattlers_removed
+          << ',' << r.seconds << '\n';
+    }
+  });
+}
+
+std::vector<ProbeRecord> ReadProbeTable(const std::string& path) {
+  std::ifstream in(path);
+  Require(static_cast<bool>(in), "cannot open probe table: " + path);
+  std::string line;
+  Require(std::getline(in, line) && line == kHeader, path + ":1: not a granprobe probe table header");
+  std::vector<ProbeRecord> out;
+  for (int lineno = 2; std::getline(in, line); ++lineno) {
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string item;
+    while (std::getline(ss, item, ',')) f.push_back(item);
+    const std::string where = path + ":" + std::to_string(lineno);
+    Require(f.size() == 26, where + ": expected 26 columns");
+    auto num = [&](int c) {
+      try {
+        size_t pos = 0;
+        const double x = std::stod(f[c], &pos);
+        if (pos != f[c].size()) throw 0;
+        return x;
+      } catch (...) {
+        throw InputError(where + ": column " + std::to_string(c + 1) + " is not a number");
+      }
+    };
+    ProbeRecord r;
+    r.state = f[0];
+    r.direction = static_cast<int>(num(1));
+    r.label = f[2];
+    r.alpha = num(3);
+    r.k = num(4);
+    for (int a = 0; a < 3; ++a) {
+      r.dsig[a] = num(5 + a);
+      r.deps[a] = num(8 + a);
+      r.deps_e[a] = num(11 + a);
+      r.deps_p[a] = num(14 + a);
+    }
+    r.solver = f[17];
+    r.status = f[18];
+    r.iterations = static_cast<int>(num(19));
+    r.residual = num(20);
+    r.n_sliding = static_cast<int>(num(21));
+    r.n_opened = static_cast<int>(num(22));
+    r.n_created = static_cast<int>(num(23));
+    r.n_rattlers_removed = static_cast<int>(num(24));
+    r.seconds = num(25);
+    out.push_back(r);
+  }
+  return out;
+}
+
+void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>& records) {
+  WriteTextAtomically(path, [&](std::ostream& out) {
+    out << "direction,k,i,j,normal_angle,slip,fn\n";
+    for (const SlidingRecord& r : records)
+      out << r.direction << ',' << r.k << ',' << r.i << ',' << r.j << ',' << r.normal_angle << ','
+          << r.slip << ',' << r.fn << '\n';
+  });
+}
+
+}  // namespace granprobe

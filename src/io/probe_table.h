@@ -1,0 +1,54 @@
+// The probe table of DESIGN.md §9: one CSV row per direction × amplitude (3-vector notation,
+// stresses in P, strains raw), plus a companion table of per-contact sliding increments.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "src/model/observables.h"
+
+namespace granprobe {
+
+struct ProbeRecord {
+  std::string state;      // state id (file stem)
+  int direction = 0;      // index in the probe set
+  std::string label;      // direction label (a030, shear+, …)
+  double alpha = 0;       // in-plane angle of δσ⃗ in degrees (NaN for pure shear)
+  double k = 0;           // amplitude multiplier
+  Vec3 dsig = Vec3::Zero();    // δσ⃗ (P)
+  Vec3 deps = Vec3::Zero();    // measured δε⃗
+  Vec3 deps_e = Vec3::Zero();  // elastic part C⁻¹·δσ⃗
+  Vec3 deps_p = Vec3::Zero();  // irreversible part δε⃗ − δε⃗ᴱ
+  std::string solver;     // quasistatic | dem | ipopt
+  std::string status;     // converged | no_convergence | unstable | failure …
+  int iterations = 0;     // Newton iterations (or DEM steps) for this amplitude
+  double residual = 0;    // final max residual (P·d)
+  int n_sliding = 0;      // contacts at the Coulomb limit that slid during the probe
+  int n_opened = 0;       // contacts of σ₀ that opened
+  int n_created = 0;      // contacts created
+  int n_rattlers_removed = 0;  // disks taken out of the system during the probe
+  double seconds = 0;     // wall time of this amplitude (cumulative along the path: no)
+};
+
+// Writes the table atomically (CSV with header).
+void WriteProbeTable(const std::string& path, const std::vector<ProbeRecord>& records);
+// Reads a table written by WriteProbeTable (InputError on a malformed file).
+std::vector<ProbeRecord> ReadProbeTable(const std::string& path);
+
+// Per-contact sliding increments (fabric): one row per (direction, k, contact that slid).
+struct SlidingRecord {
+  int direction = 0;
+  double k = 0;
+  int i = 0, j = 0;
+  double normal_angle = 0;  // orientation of n in degrees [0, 180)
+  double slip = 0;          // sliding increment (signed, along t; length)
+  double fn = 0;            // normal force at the end (P·d)
+};
+void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>& records);
+
+// δε⃗ᴱ = C⁻¹·δσ⃗ and δε⃗ᴾ = δε⃗ − δε⃗ᴱ.
+inline void DecomposeStrain(const Mat3& c, ProbeRecord& r) {
+  r.deps_e = c.lu().solve(r.dsig);
+  r.deps_p = r.deps - r.deps_e;
+}
+
+}  // namespace granprobe
