@@ -2,9 +2,8 @@
 // for every kind of bad file (missing, not HDF5, truncated, wrong schema, wrong shape, NaN).
 #include "src/io/state_file.h"
 
-#include <hdf5.h>
-
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <cmath>
 #include <cstring>

@@ -5,5 +5,8 @@
 namespace granprobe::cli {
 
 // void RegisterName(CLI::App& app);  — one declaration per subcommand file
+void RegisterInfo(CLI::App& app);
+void RegisterImport(CLI::App& app);
+void RegisterExport(CLI::App& app);
 
 }  // namespace granprobe::cli

@@ -12,7 +12,14 @@ int main(int argc, char** argv) {
   CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
   app.require_subcommand(1);
   app.set_version_flag("--version", GRANPROBE_VERSION);
+  // Parse errors as one line, like every other bad input (exit code 2).
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    return std::string("granprobe: error: ") + e.what() + " (see --help)\n";
+  });
   // (subcommands registered here, one line each)
+  cli::RegisterInfo(app);
+  cli::RegisterImport(app);
+  cli::RegisterExport(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);

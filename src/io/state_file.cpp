@@ -88,8 +88,9 @@ class Writer {
                const std::vector<hsize_t>& dims, const void* data) {
     hsize_t count = 1;
     for (hsize_t d : dims) count *= d;
-    Handle space(dims.empty() ? H5Screate(H5S_SCALAR)
-                              : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+    Handle space(dims.empty()
+                     ? H5Screate(H5S_SCALAR)
+                     : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                  H5Sclose);
     Check(space.get(), "cannot create dataspace for " + name);
     Handle set(H5Dcreate2(file_, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT,
@@ -252,8 +253,9 @@ class Reader {
     bool ok = rank == static_cast<int>(shape.size());
     for (size_t a = 0; ok && a < shape.size(); ++a)
       ok = shape[a] < 0 || dims[a] == static_cast<hsize_t>(shape[a]);
-    if (!ok) throw InputError("dataset " + name + " has shape " + Shape(dims) + ", expected " +
-                              ShapeWanted(shape));
+    if (!ok)
+      throw InputError("dataset " + name + " has shape " + Shape(dims) + ", expected " +
+                       ShapeWanted(shape));
     if (dims_out) *dims_out = dims;
     return set;
   }
@@ -272,10 +274,13 @@ class Reader {
     for (hsize_t d : dims) count *= d;
     std::vector<double> out(count);
     Read(set, name, H5T_NATIVE_DOUBLE, out.data(), count);
+    const hsize_t cols = dims.size() == 2 ? dims[1] : 1;
     for (hsize_t e = 0; e < count; ++e)
       if (!std::isfinite(out[e]))
-        throw InputError("dataset " + name + " holds a non-finite value at element " +
-                         std::to_string(e));
+        throw InputError("dataset " + name + " holds a non-finite value at " +
+                         (dims.size() == 2 ? "row " + std::to_string(e / cols) + ", column " +
+                                                 std::to_string(e % cols)
+                                           : "element " + std::to_string(e)));
     return out;
   }
   std::vector<std::int64_t> Ints(const std::string& name, const std::vector<long>& shape) {
@@ -337,8 +342,7 @@ class Reader {
 
  private:
   Handle OpenAttribute(hid_t obj, const std::string& where, const std::string& name) {
-    if (H5Aexists(obj, name.c_str()) <= 0)
-      throw InputError("missing attribute " + where + name);
+    if (H5Aexists(obj, name.c_str()) <= 0) throw InputError("missing attribute " + where + name);
     Handle attr(H5Aopen(obj, name.c_str(), H5P_DEFAULT), H5Aclose);
     if (!attr.valid()) throw InputError("cannot open attribute " + where + name);
     return attr;
@@ -377,8 +381,8 @@ State ReadContents(hid_t file) {
   const std::string format = r.StringAttribute(file, "/", "format");
   if (format != kFormatName)
     throw InputError("not a granprobe state file (format attribute is '" + format + "')");
-  const auto version = r.NumericAttribute<std::int64_t>(file, "/", "schema_version",
-                                                        H5T_NATIVE_INT64);
+  const auto version =
+      r.NumericAttribute<std::int64_t>(file, "/", "schema_version", H5T_NATIVE_INT64);
   if (version != kStateSchemaVersion)
     throw InputError("unsupported schema_version " + std::to_string(version) + " (this granprobe " +
                      "reads version " + std::to_string(kStateSchemaVersion) + ")");
@@ -482,8 +486,7 @@ void WriteState(const State& state, const std::string& path) {
 State ReadState(const std::string& path) {
   SilenceHdf5();
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec))
-    throw InputError("state file " + path + ": no such file");
+  if (!std::filesystem::exists(path, ec)) throw InputError("state file " + path + ": no such file");
   if (std::filesystem::is_directory(path, ec))
     throw InputError("state file " + path + ": is a directory");
   try {
