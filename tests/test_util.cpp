@@ -59,6 +59,19 @@ State SquareLattice(int nx, int ny, double radius, double overlap, const Paramet
   return st;
 }
 
+State PerturbedHexagonalLattice(int nx, int ny, std::uint64_t seed, const Parameters& params) {
+  State st = HexagonalLattice(nx, ny, 0.5, 1e-3, params);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int i = 0; i < st.NumDisks(); ++i) {
+    st.radius[i] = 0.5 * (1 + 5e-4 * uni(rng));
+    const Vec2 dr(2e-4 * uni(rng), 2e-4 * uni(rng));
+    st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(dr));
+  }
+  RefreshContacts(st);
+  return st;
+}
+
 State RandomGas(int n, double phi, std::uint64_t seed, const Parameters& params) {
   RandomGasOptions o;
   o.n = n;

@@ -15,6 +15,11 @@ State HexagonalLattice(int nx, int ny, double radius, double overlap, const Para
 // Square lattice of nx × ny equal disks, spacing a = 2r − overlap.
 State SquareLattice(int nx, int ny, double radius, double overlap, const Parameters& params);
 
+// Hexagonal lattice of nx × ny disks with radii 0.5·(1 ± 5·10⁻⁴) and positions perturbed by
+// ± 2·10⁻⁴ (uniform, deterministic in seed), nominal overlap 10⁻³: contact-rich (z = 6), small
+// overlaps as in a packing at κ ~ 10³, δ = 0; not an equilibrium.
+State PerturbedHexagonalLattice(int nx, int ny, std::uint64_t seed, const Parameters& params);
+
 // Random non-overlapping gas of n disks, diameters uniform in [0.7, 1.3], solid fraction phi,
 // square cell; deterministic in seed.
 State RandomGas(int n, double phi, std::uint64_t seed, const Parameters& params);

@@ -8,5 +8,6 @@ namespace granprobe::cli {
 void RegisterInfo(CLI::App& app);
 void RegisterImport(CLI::App& app);
 void RegisterExport(CLI::App& app);
+void RegisterModuli(CLI::App& app);
 
 }  // namespace granprobe::cli

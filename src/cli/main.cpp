@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   cli::RegisterInfo(app);
   cli::RegisterImport(app);
   cli::RegisterExport(app);
+  cli::RegisterModuli(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,292 @@
+#include "solvers/quasistatic/residual.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "src/model/contact_law.h"
+#include "src/model/contacts.h"
+#include "src/model/error.h"
+
+namespace granprobe {
+
+namespace {
+
+using Row9 = Eigen::Matrix<double, 1, 9>;
+using Mat29 = Eigen::Matrix<double, 2, 9>;
+using Mat99 = Eigen::Matrix<double, 9, 9>;
+using Vec9 = Eigen::Matrix<double, 9, 1>;
+
+// The symmetric basis tensors M_a of the 3-vector notation: E = Σ_a ε_a M_a, x_a = M_a : X.
+const std::array<Mat2, 3>& Basis() {
+  static const std::array<Mat2, 3> m = [] {
+    std::array<Mat2, 3> b;
+    b[0] << 1, 0, 0, 0;
+    b[1] << 0, 0, 0, 1;
+    const double s = 1.0 / std::sqrt(2.0);
+    b[2] << 0, s, s, 0;
+    return b;
+  }();
+  return m;
+}
+
+// det(I − E) and its gradient with respect to ε⃗.
+double DetDeformation(const Vec3& e, Vec3* grad) {
+  if (grad) *grad = Vec3(-(1 - e[1]), -(1 - e[0]), -e[2]);
+  return (1 - e[0]) * (1 - e[1]) - 0.5 * e[2] * e[2];
+}
+
+}  // namespace
+
+void StepLoad::Validate() const {
+  for (int a = 0; a < 3; ++a) {
+    Require(std::isfinite(stress_target[a]), "StepLoad::stress_target[" + std::to_string(a) + "] is not finite");
+    Require(std::isfinite(strain[a]), "StepLoad::strain[" + std::to_string(a) + "] is not finite");
+  }
+}
+
+ResidualSystem::ResidualSystem(const State& reference, const StepLoad& load, std::vector<bool> rattler)
+    : reference_(reference), load_(load), rattler_(std::move(rattler)) {
+  reference_.Validate();
+  load_.Validate();
+  const int n = reference_.NumDisks();
+  if (rattler_.empty()) rattler_ = FindRattlers(reference_);
+  Require(static_cast<int>(rattler_.size()) == n, "ResidualSystem: rattler flags do not match the number of disks");
+  disk_dof_.assign(3 * n, -1);
+  int next = 0;
+  for (int i = 0; i < n; ++i) {
+    if (rattler_[i]) continue;
+    if (pinned_ < 0) {
+      pinned_ = i;  // translation removed: u of the first non-rattler is fixed
+      disk_dof_[3 * i + 2] = next++;
+      continue;
+    }
+    for (int c = 0; c < 3; ++c) disk_dof_[3 * i + c] = next++;
+  }
+  Require(pinned_ >= 0, "ResidualSystem: every disk is a rattler (no force-carrying network)");
+  num_disk_dofs_ = next;
+  for (int a = 0; a < 3; ++a)
+    if (load_.stress_controlled[a]) strain_dof_[a] = next++;
+  num_dofs_ = next;
+  r_ref_.resize(n);
+  for (int i = 0; i < n; ++i) r_ref_[i] = reference_.Position(i);
+  for (const Contact& c : reference_.contacts) {
+    if (rattler_[c.i] || rattler_[c.j]) continue;
+    contacts_.push_back(MakeContact(c.i, c.j, c.k, c.delta));
+  }
+}
+
+void ResidualSystem::SetLoad(const StepLoad& load) {
+  load.Validate();
+  Require(load.stress_controlled == load_.stress_controlled,
+          "ResidualSystem::SetLoad: the stress-controlled components cannot change");
+  load_ = load;
+}
+
+ResidualContact ResidualSystem::MakeContact(int i, int j, const Int2& k, double delta) const {
+  ResidualContact rc;
+  rc.i = i;
+  rc.j = j;
+  rc.k = k;
+  rc.branch_ref = reference_.cell.h() * (reference_.s[j] - reference_.s[i] + k.cast<double>());
+  rc.delta0 = delta;
+  rc.branch0 = rc.branch_ref;
+  rc.rot0 = 0;
+  return rc;
+}
+
+Vec3 ResidualSystem::Strain(const Eigen::VectorXd& x) const {
+  Vec3 e = load_.strain;
+  for (int a = 0; a < 3; ++a)
+    if (strain_dof_[a] >= 0) e[a] = x[strain_dof_[a]];
+  return e;
+}
+
+Vec2 ResidualSystem::Displacement(const Eigen::VectorXd& x, int i) const {
+  Vec2 u = Vec2::Zero();
+  for (int c = 0; c < 2; ++c)
+    if (disk_dof_[3 * i + c] >= 0) u[c] = x[disk_dof_[3 * i + c]];
+  return u;
+}
+
+double ResidualSystem::Rotation(const Eigen::VectorXd& x, int i) const {
+  const int d = disk_dof_[3 * i + 2];
+  return d >= 0 ? x[d] : 0.0;
+}
+
+Vec2 ResidualSystem::Branch(const Eigen::VectorXd& x, const ResidualContact& c) const {
+  const Mat2 f = Mat2::Identity() - FromVec3(Strain(x));
+  return f * c.branch_ref + Displacement(x, c.j) - Displacement(x, c.i);
+}
+
+void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,
+                              SparseMatrix* jacobian) const {
+  const Parameters& p = reference_.params;
+  const auto& basis = Basis();
+  const bool geometric = options.geometric;
+  const bool stick = options.tangential == TangentialLaw::kStick;
+  const Vec3 e = Strain(x);
+  const Mat2 def = Mat2::Identity() - FromVec3(e);
+  Vec3 ddet;
+  const double det = DetDeformation(e, &ddet);
+  const double area_ref = reference_.cell.Area();
+
+  out->residual.setZero(num_dofs_);
+  out->contacts.assign(contacts_.size(), ContactEvaluation{});
+  out->n_active = out->n_sliding = 0;
+  out->area = area_ref * det;
+  Mat2 stress_sum = Mat2::Zero();  // Σ f ⊗ b
+
+  std::vector<Eigen::Triplet<double>> triplets;
+  if (jacobian) triplets.reserve(contacts_.size() * 81 + 9);
+
+  for (size_t ci = 0; ci < contacts_.size(); ++ci) {
+    const ResidualContact& c = contacts_[ci];
+    const double ri = reference_.radius[c.i], rj = reference_.radius[c.j];
+    const Vec2 b = def * c.branch_ref + Displacement(x, c.j) - Displacement(x, c.i);
+    const ContactGeometry g = ComputeGeometry(b, ri, rj);
+    if (g.overlap <= 0) continue;  // open: carries nothing
+    ContactEvaluation& ce = out->contacts[ci];
+    ce.active = true;
+    ++out->n_active;
+    const double fn = NormalForce(g.overlap, p.kn);
+    const Vec2 w = b - c.branch0;
+    const double rho = ri * Rotation(x, c.i) + rj * Rotation(x, c.j) - c.rot0;
+    const double delta_trial = c.delta0 + w.dot(g.t) - rho;
+    double ft;
+    bool sliding = false;
+    double sign = 0;
+    if (stick) {
+      ft = -p.kt * delta_trial;
+      ce.delta = delta_trial;
+    } else {
+      const TangentialResult tr = CoulombReturn(delta_trial, fn, p.kt, p.mu);
+      ft = tr.ft;
+      ce.delta = tr.delta;
+      sliding = tr.sliding;
+      sign = ft > 0 ? 1.0 : -1.0;
+    }
+    ce.fn = fn;
+    ce.ft = ft;
+    ce.sliding = sliding;
+    if (sliding) ++out->n_sliding;
+    const Vec2 f = fn * g.n + ft * g.t;  // force on j
+    stress_sum += f * b.transpose();
+
+    // Local vector q = (u_i, Δθ_i, u_j, Δθ_j, ε⃗) and the matching residual rows.
+    const int dofs[9] = {DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
+                         DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
+    Vec9 r_local;
+    r_local.segment<2>(0) = f;
+    r_local[2] = ri * ft;
+    r_local.segment<2>(3) = -f;
+    r_local[5] = rj * ft;
+    for (int a = 0; a < 3; ++a) r_local[6 + a] = f.dot(basis[a] * b);
+    for (int q = 0; q < 9; ++q)
+      if (dofs[q] >= 0) out->residual[dofs[q]] += r_local[q];
+    if (!jacobian) continue;
+
+    // db/dq: −I on u_i, +I on u_j, −M_a·b_ref on ε_a (the material tangent uses −M_a·b so
+    // that it is symmetric at any configuration).
+    Mat29 db = Mat29::Zero();
+    db.block<2, 2>(0, 0) = -Mat2::Identity();
+    db.block<2, 2>(0, 3) = Mat2::Identity();
+    for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
+    Row9 drho = Row9::Zero();
+    drho[2] = ri;
+    drho[5] = rj;
+    const Row9 dfn = -p.kn * g.n.transpose() * db;
+    // d(w·t)/db = (1 − w·n/d) tᵀ, since dt/db = −n tᵀ/d.
+    const double stretch = geometric ? 1.0 - w.dot(g.n) / g.distance : 1.0;
+    const Row9 ddelta = stretch * g.t.transpose() * db - drho;
+    const Row9 dft = (stick || !sliding) ? Row9(-p.kt * ddelta) : Row9(sign * p.mu * dfn);
+    Mat29 df = g.n * dfn + g.t * dft;
+    if (geometric) {
+      const Row9 dangle = g.t.transpose() * db / g.distance;  // dn = t·dangle, dt = −n·dangle
+      df += (fn * g.t - ft * g.n) * dangle;
+    }
+    Mat99 jl;
+    jl.row(0) = df.row(0);
+    jl.row(1) = df.row(1);
+    jl.row(2) = ri * dft;
+    jl.row(3) = -df.row(0);
+    jl.row(4) = -df.row(1);
+    jl.row(5) = rj * dft;
+    for (int a = 0; a < 3; ++a) {
+      jl.row(6 + a) = (basis[a] * b).transpose() * df;
+      if (geometric) jl.row(6 + a) += (basis[a] * f).transpose() * db;
+    }
+    for (int q = 0; q < 9; ++q) {
+      if (dofs[q] < 0) continue;
+      for (int s = 0; s < 9; ++s)
+        if (dofs[s] >= 0 && jl(q, s) != 0.0) triplets.emplace_back(dofs[q], dofs[s], jl(q, s));
+    }
+  }
+
+  out->stress = ToVec3(stress_sum) / out->area;
+  for (int a = 0; a < 3; ++a) {
+    if (strain_dof_[a] < 0) continue;
+    out->residual[strain_dof_[a]] -= out->area * load_.stress_target[a];
+    if (jacobian && geometric)
+      for (int b = 0; b < 3; ++b)
+        if (strain_dof_[b] >= 0)
+          triplets.emplace_back(strain_dof_[a], strain_dof_[b], -area_ref * load_.stress_target[a] * ddet[b]);
+  }
+  if (jacobian) {
+    jacobian->resize(num_dofs_, num_dofs_);
+    jacobian->setFromTriplets(triplets.begin(), triplets.end());
+    jacobian->makeCompressed();
+  }
+}
+
+State ResidualSystem::ApplySolution(const Eigen::VectorXd& x, const ResidualOptions& options) const {
+  Evaluation ev;
+  Evaluate(x, options, &ev, nullptr);
+  State st = reference_;
+  const Mat2 def = Mat2::Identity() - FromVec3(Strain(x));
+  st.cell = Cell(def * reference_.cell.h());
+  const int n = st.NumDisks();
+  for (int i = 0; i < n; ++i) {
+    if (rattler_[i]) {
+      st.s[i] = reference_.s[i];  // affine: r = (I − E)·r_ref
+      continue;
+    }
+    st.s[i] = st.cell.ToReduced(def * r_ref_[i] + Displacement(x, i));
+    st.theta[i] = reference_.theta[i] + Rotation(x, i);
+  }
+  std::fill(st.v.begin(), st.v.end(), Vec2::Zero());
+  std::fill(st.omega.begin(), st.omega.end(), 0.0);
+  st.cell_rate = Mat2::Zero();
+  st.contacts.clear();
+  for (size_t ci = 0; ci < contacts_.size(); ++ci) {
+    const ContactEvaluation& ce = ev.contacts[ci];
+    if (!ce.active) continue;
+    Contact c;
+    c.i = contacts_[ci].i;
+    c.j = contacts_[ci].j;
+    c.k = contacts_[ci].k;
+    c.delta = ce.delta;
+    c.fn = ce.fn;
+    c.ft = ce.ft;
+    c.sliding = ce.sliding;
+    st.contacts.push_back(c);
+  }
+  // Contacts of rattlers are outside the system: re-evaluated on the new geometry.
+  const Parameters& p = st.params;
+  for (const Contact& c0 : reference_.contacts) {
+    if (!rattler_[c0.i] && !rattler_[c0.j]) continue;
+    Contact c = c0;
+    const ContactGeometry g = ComputeGeometry(st.Branch(c), st.radius[c.i], st.radius[c.j]);
+    if (g.overlap <= 0) continue;
+    c.fn = NormalForce(g.overlap, p.kn);
+    const TangentialResult tr = CoulombReturn(c.delta, c.fn, p.kt, p.mu);
+    c.delta = tr.delta;
+    c.ft = tr.ft;
+    c.sliding = tr.sliding;
+    st.contacts.push_back(c);
+  }
+  WrapPositions(st);
+  return st;
+}
+
+}  // namespace granprobe

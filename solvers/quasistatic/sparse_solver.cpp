@@ -1,0 +1,360 @@
+#include "solvers/quasistatic/sparse_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <cholmod.h>
+#include <umfpack.h>
+
+namespace granprobe {
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// A non-owning CHOLMOD view of an Eigen compressed column matrix.
+cholmod_sparse View(const SparseMatrix& a, int stype) {
+  cholmod_sparse s{};
+  s.nrow = static_cast<size_t>(a.rows());
+  s.ncol = static_cast<size_t>(a.cols());
+  s.nzmax = static_cast<size_t>(a.nonZeros());
+  s.p = const_cast<int*>(a.outerIndexPtr());
+  s.i = const_cast<int*>(a.innerIndexPtr());
+  s.nz = nullptr;
+  s.x = const_cast<double*>(a.valuePtr());
+  s.z = nullptr;
+  s.stype = stype;
+  s.itype = CHOLMOD_INT;
+  s.xtype = CHOLMOD_REAL;
+  s.dtype = CHOLMOD_DOUBLE;
+  s.sorted = 1;
+  s.packed = 1;
+  return s;
+}
+
+struct Pattern {
+  std::vector<int> outer, inner;
+  bool Matches(const SparseMatrix& a) const {
+    if (outer.size() != static_cast<size_t>(a.outerSize() + 1) || inner.size() != static_cast<size_t>(a.nonZeros()))
+      return false;
+    return std::equal(outer.begin(), outer.end(), a.outerIndexPtr()) &&
+           std::equal(inner.begin(), inner.end(), a.innerIndexPtr());
+  }
+  void Store(const SparseMatrix& a) {
+    outer.assign(a.outerIndexPtr(), a.outerIndexPtr() + a.outerSize() + 1);
+    inner.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
+  }
+};
+
+FactorInfo BadInput(const std::string& what) {
+  FactorInfo info;
+  info.status = FactorStatus::kFailure;
+  info.message = what;
+  return info;
+}
+
+}  // namespace
+
+const char* ToString(FactorStatus status) {
+  switch (status) {
+    case FactorStatus::kOk: return "ok";
+    case FactorStatus::kNotPositiveDefinite: return "not_positive_definite";
+    case FactorStatus::kSingular: return "singular";
+    case FactorStatus::kFailure: return "failure";
+  }
+  return "unknown";
+}
+
+// ---------------------------------------------------------------- CHOLMOD supernodal LLᵀ
+
+struct CholeskySolver::Impl {
+  cholmod_common common;
+  cholmod_factor* factor = nullptr;
+  Pattern pattern;
+  bool valid = false;
+  Impl() {
+    cholmod_start(&common);
+    common.supernodal = CHOLMOD_SUPERNODAL;
+    common.final_ll = 1;
+    common.print = 0;
+    common.error_handler = nullptr;
+  }
+  ~Impl() {
+    if (factor) cholmod_free_factor(&factor, &common);
+    cholmod_finish(&common);
+  }
+};
+
+CholeskySolver::CholeskySolver() : impl_(std::make_unique<Impl>()) {}
+CholeskySolver::~CholeskySolver() = default;
+
+FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
+  if (a.rows() != a.cols() || a.rows() == 0) return BadInput("CholeskySolver: matrix must be square and non-empty");
+  if (!a.isCompressed()) return BadInput("CholeskySolver: matrix must be compressed");
+  Impl& m = *impl_;
+  m.valid = false;
+  FactorInfo info;
+  cholmod_sparse view = View(a, -1);
+  auto t0 = std::chrono::steady_clock::now();
+  if (!m.factor || !m.pattern.Matches(a)) {
+    if (m.factor) cholmod_free_factor(&m.factor, &m.common);
+    m.factor = cholmod_analyze(&view, &m.common);
+    if (!m.factor || m.common.status < CHOLMOD_OK) {
+      m.pattern = {};
+      return BadInput("CHOLMOD analyze failed (status " + std::to_string(m.common.status) + ")");
+    }
+    m.pattern.Store(a);
+    ++analyses_;
+  } else {
+    info.reused_analysis = true;
+  }
+  info.analyze_seconds = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  const int ok = cholmod_factorize(&view, m.factor, &m.common);
+  info.factor_seconds = Seconds(t0);
+  if (m.common.status == CHOLMOD_NOT_POSDEF) {
+    info.status = FactorStatus::kNotPositiveDefinite;
+    const size_t minor = m.factor->minor;
+    const int* perm = static_cast<const int*>(m.factor->Perm);
+    info.column = (minor < m.factor->n && perm) ? perm[minor] : static_cast<int>(minor);
+    std::ostringstream os;
+    os << "matrix not positive definite: pivot " << minor << " of " << m.factor->n
+       << " (original column " << info.column << ")";
+    info.message = os.str();
+    return info;
+  }
+  if (!ok || m.common.status < CHOLMOD_OK) {
+    info.status = FactorStatus::kFailure;
+    info.message = "CHOLMOD factorize failed (status " + std::to_string(m.common.status) + ")";
+    return info;
+  }
+  m.valid = true;
+  info.status = FactorStatus::kOk;
+  info.message = "ok";
+  return info;
+}
+
+bool CholeskySolver::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const {
+  const Impl& mc = *impl_;
+  if (!mc.valid || b.rows() != static_cast<Eigen::Index>(mc.factor->n)) return false;
+  Impl& m = const_cast<Impl&>(mc);
+  cholmod_dense rhs{};
+  rhs.nrow = b.rows();
+  rhs.ncol = b.cols();
+  rhs.nzmax = b.size();
+  rhs.d = b.rows();
+  rhs.x = const_cast<double*>(b.data());
+  rhs.z = nullptr;
+  rhs.xtype = CHOLMOD_REAL;
+  rhs.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense* sol = cholmod_solve(CHOLMOD_A, m.factor, &rhs, &m.common);
+  if (!sol) return false;
+  x->resize(b.rows(), b.cols());
+  std::copy_n(static_cast<const double*>(sol->x), b.size(), x->data());
+  cholmod_free_dense(&sol, &m.common);
+  return true;
+}
+
+std::size_t CholeskySolver::factor_nonzeros() const {
+  const cholmod_factor* f = impl_->factor;
+  if (!f) return 0;
+  if (f->is_super) {
+    // Supernodal: the row-index blocks of each supernode times its columns.
+    const int* super = static_cast<const int*>(f->super);
+    const int* pi = static_cast<const int*>(f->pi);
+    std::size_t nnz = 0;
+    for (size_t s = 0; s < f->nsuper; ++s) {
+      const size_t ncols = super[s + 1] - super[s];
+      const size_t nrows = pi[s + 1] - pi[s];
+      nnz += ncols * nrows - ncols * (ncols - 1) / 2;
+    }
+    return nnz;
+  }
+  const int* colcount = static_cast<const int*>(f->ColCount);
+  std::size_t nnz = 0;
+  for (size_t k = 0; k < f->n; ++k) nnz += colcount[k];
+  return nnz;
+}
+
+std::size_t CholeskySolver::peak_memory_bytes() const { return impl_->common.memory_usage; }
+bool CholeskySolver::supernodal() const { return impl_->factor && impl_->factor->is_super; }
+double CholeskySolver::rcond() const {
+  if (!impl_->valid) return 0.0;
+  return cholmod_rcond(impl_->factor, &impl_->common);
+}
+
+// ---------------------------------------------------------------- UMFPACK LU
+
+struct LuSolver::Impl {
+  void* symbolic = nullptr;
+  void* numeric = nullptr;
+  Pattern pattern;
+  SparseMatrix matrix;  // UMFPACK's solve needs the matrix values
+  double control[UMFPACK_CONTROL];
+  double info[UMFPACK_INFO];
+  Impl() { umfpack_di_defaults(control); }
+  ~Impl() {
+    if (numeric) umfpack_di_free_numeric(&numeric);
+    if (symbolic) umfpack_di_free_symbolic(&symbolic);
+  }
+};
+
+LuSolver::LuSolver() : impl_(std::make_unique<Impl>()) {}
+LuSolver::~LuSolver() = default;
+
+FactorInfo LuSolver::Factorize(const SparseMatrix& a) {
+  if (a.rows() != a.cols() || a.rows() == 0) return BadInput("LuSolver: matrix must be square and non-empty");
+  if (!a.isCompressed()) return BadInput("LuSolver: matrix must be compressed");
+  Impl& m = *impl_;
+  if (m.numeric) umfpack_di_free_numeric(&m.numeric);
+  FactorInfo info;
+  const int n = static_cast<int>(a.rows());
+  auto t0 = std::chrono::steady_clock::now();
+  if (!m.symbolic || !m.pattern.Matches(a)) {
+    if (m.symbolic) umfpack_di_free_symbolic(&m.symbolic);
+    const int st = umfpack_di_symbolic(n, n, a.outerIndexPtr(), a.innerIndexPtr(), a.valuePtr(), &m.symbolic,
+                                       m.control, m.info);
+    if (st != UMFPACK_OK) {
+      m.symbolic = nullptr;
+      m.pattern = {};
+      return BadInput("UMFPACK symbolic failed (status " + std::to_string(st) + ")");
+    }
+    m.pattern.Store(a);
+    ++analyses_;
+  } else {
+    info.reused_analysis = true;
+  }
+  info.analyze_seconds = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  const int st = umfpack_di_numeric(a.outerIndexPtr(), a.innerIndexPtr(), a.valuePtr(), m.symbolic, &m.numeric,
+                                    m.control, m.info);
+  info.factor_seconds = Seconds(t0);
+  if (st == UMFPACK_WARNING_singular_matrix) {
+    info.status = FactorStatus::kSingular;
+    info.message = "matrix singular (UMFPACK: zero pivot)";
+    umfpack_di_free_numeric(&m.numeric);
+    m.numeric = nullptr;
+    return info;
+  }
+  if (st != UMFPACK_OK) {
+    info.status = FactorStatus::kFailure;
+    info.message = "UMFPACK numeric failed (status " + std::to_string(st) + ")";
+    if (m.numeric) umfpack_di_free_numeric(&m.numeric);
+    m.numeric = nullptr;
+    return info;
+  }
+  m.matrix = a;
+  info.status = FactorStatus::kOk;
+  info.message = "ok";
+  return info;
+}
+
+bool LuSolver::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const {
+  Impl& m = *impl_;
+  if (!m.numeric || b.rows() != m.matrix.rows()) return false;
+  x->resize(b.rows(), b.cols());
+  for (Eigen::Index c = 0; c < b.cols(); ++c) {
+    const int st = umfpack_di_solve(UMFPACK_A, m.matrix.outerIndexPtr(), m.matrix.innerIndexPtr(),
+                                    m.matrix.valuePtr(), x->col(c).data(), b.col(c).data(), m.numeric, m.control,
+                                    m.info);
+    if (st != UMFPACK_OK) return false;
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------- inertia by LDLᵀ
+
+namespace {
+// One LDLᵀ attempt; returns false if CHOLMOD stopped at an exactly zero pivot (minor < n).
+bool LdlPivots(const SparseMatrix& a, std::vector<double>* d, std::vector<int>* perm, std::string* error) {
+  cholmod_common common;
+  cholmod_start(&common);
+  common.supernodal = CHOLMOD_SIMPLICIAL;
+  common.final_ll = 0;
+  common.print = 0;
+  common.error_handler = nullptr;
+  cholmod_sparse view = View(a, -1);
+  cholmod_factor* f = cholmod_analyze(&view, &common);
+  bool complete = false;
+  if (!f) {
+    *error = "CHOLMOD analyze failed";
+  } else {
+    cholmod_factorize(&view, f, &common);
+    if (common.status < CHOLMOD_OK || f->is_super || f->is_ll || f->xtype != CHOLMOD_REAL) {
+      *error = "CHOLMOD LDL' failed (status " + std::to_string(common.status) + ")";
+    } else {
+      const int* p = static_cast<const int*>(f->p);
+      const int* pm = static_cast<const int*>(f->Perm);
+      const double* lx = static_cast<const double*>(f->x);
+      d->assign(f->n, 0.0);
+      perm->assign(f->n, 0);
+      for (size_t k = 0; k < f->n; ++k) {
+        (*d)[k] = lx[p[k]];
+        (*perm)[k] = pm ? pm[k] : static_cast<int>(k);
+      }
+      complete = f->minor >= f->n;
+      error->clear();
+    }
+    cholmod_free_factor(&f, &common);
+  }
+  cholmod_finish(&common);
+  return complete;
+}
+}  // namespace
+
+Inertia ComputeInertia(const SparseMatrix& a, double zero_tolerance) {
+  Inertia result;
+  if (a.rows() != a.cols() || a.rows() == 0 || !a.isCompressed()) {
+    result.message = "ComputeInertia: matrix must be square, non-empty and compressed";
+    return result;
+  }
+  std::vector<double> d;
+  std::vector<int> perm;
+  std::string error;
+  bool shifted = false;
+  if (!LdlPivots(a, &d, &perm, &error)) {
+    if (!error.empty()) {
+      result.message = error;
+      return result;
+    }
+    // An exactly zero pivot stops CHOLMOD's LDLᵀ: shift the diagonal by a fraction of the
+    // zero threshold, which leaves negative pivots negative and makes zero ones tiny positive.
+    const double shift = 0.1 * zero_tolerance * a.diagonal().cwiseAbs().maxCoeff();
+    SparseMatrix id(a.rows(), a.cols());
+    id.setIdentity();
+    SparseMatrix b = a + shift * id;
+    b.makeCompressed();
+    shifted = true;
+    if (!LdlPivots(b, &d, &perm, &error)) {
+      result.message = error.empty() ? "CHOLMOD LDL' stopped at a zero pivot after a diagonal shift" : error;
+      return result;
+    }
+  }
+  double dmax = 0;
+  for (double v : d)
+    if (std::isfinite(v)) dmax = std::max(dmax, std::abs(v));
+  for (size_t k = 0; k < d.size(); ++k) {
+    if (!std::isfinite(d[k]) || std::abs(d[k]) <= zero_tolerance * dmax) {
+      ++result.zero;
+    } else if (d[k] < 0) {
+      ++result.negative;
+    } else {
+      ++result.positive;
+      continue;
+    }
+    result.columns.push_back(perm[k]);
+  }
+  std::sort(result.columns.begin(), result.columns.end());
+  result.ok = true;
+  std::ostringstream os;
+  os << result.positive << " positive, " << result.negative << " negative, " << result.zero << " zero pivots";
+  if (shifted) os << " (diagonal shifted by " << 0.1 * zero_tolerance << "·max|A_kk| to resolve exact zeros)";
+  result.message = os.str();
+  return result;
+}
+
+}  // namespace granprobe

@@ -1,0 +1,98 @@
+// Small interface over the SuiteSparse direct solvers used by the stiffness analysis and the
+// quasistatic Newton solver (DESIGN.md §3, §5):
+//   CholeskySolver — CHOLMOD supernodal LLᵀ of a symmetric positive-definite matrix,
+//   LuSolver       — UMFPACK LU of a general square matrix (sliding contacts: unsymmetric),
+//   ComputeInertia — simplicial LDLᵀ pivots (counts of negative / zero pivots and where).
+// The symbolic analysis (fill-reducing ordering, elimination tree) is computed once and reused
+// as long as the sparsity pattern of the matrix does not change. Factorize/Solve return a
+// status; a failed factorization is never turned into numbers.
+#pragma once
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
+
+namespace granprobe {
+
+using SparseMatrix = Eigen::SparseMatrix<double>;  // column-major, int indices
+
+enum class FactorStatus {
+  kOk,
+  kNotPositiveDefinite,  // Cholesky: a pivot ≤ 0 (column in FactorInfo::column)
+  kSingular,             // LU: a zero pivot
+  kFailure,              // out of memory, bad matrix, solver error
+};
+const char* ToString(FactorStatus status);
+
+struct FactorInfo {
+  FactorStatus status = FactorStatus::kFailure;
+  int column = -1;       // original (unpermuted) column where the factorization failed, or −1
+  std::string message;   // human-readable diagnosis
+  bool reused_analysis = false;  // the symbolic analysis of the previous call was reused
+  double analyze_seconds = 0;
+  double factor_seconds = 0;
+  bool ok() const { return status == FactorStatus::kOk; }
+};
+
+// CHOLMOD supernodal Cholesky. The matrix must be square and symmetric; only its lower
+// triangle is read (store both triangles or the lower one).
+class CholeskySolver {
+ public:
+  CholeskySolver();
+  ~CholeskySolver();
+  CholeskySolver(const CholeskySolver&) = delete;
+  CholeskySolver& operator=(const CholeskySolver&) = delete;
+
+  FactorInfo Factorize(const SparseMatrix& a);
+  // Solves A·X = B (B: n×m). Returns false if there is no valid factorization.
+  bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const;
+
+  int analyses() const { return analyses_; }  // number of symbolic analyses so far
+  std::size_t factor_nonzeros() const;       // nnz(L) of the current factor
+  std::size_t peak_memory_bytes() const;     // CHOLMOD's peak memory usage
+  bool supernodal() const;
+  // Reciprocal condition estimate (min L_kk / max L_kk)² = min D / max D of the current factor.
+  double rcond() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int analyses_ = 0;
+};
+
+// UMFPACK LU of a general square matrix, symbolic analysis reused for an unchanged pattern.
+class LuSolver {
+ public:
+  LuSolver();
+  ~LuSolver();
+  LuSolver(const LuSolver&) = delete;
+  LuSolver& operator=(const LuSolver&) = delete;
+
+  FactorInfo Factorize(const SparseMatrix& a);
+  bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const;
+  int analyses() const { return analyses_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int analyses_ = 0;
+};
+
+// Sylvester inertia of a symmetric matrix from a simplicial LDLᵀ (CHOLMOD, fill-reducing
+// ordering, no pivoting): pivots D_k with |D_k| ≤ zero_tolerance·max|D| (or non-finite)
+// count as zero. `columns` lists the original columns of the zero and negative pivots
+// (ascending), i.e. where the matrix fails to be positive definite.
+struct Inertia {
+  int positive = 0;
+  int negative = 0;
+  int zero = 0;
+  std::vector<int> columns;
+  bool ok = false;  // the LDLᵀ could be computed
+  std::string message;
+};
+Inertia ComputeInertia(const SparseMatrix& a, double zero_tolerance = 1e-10);
+
+}  // namespace granprobe

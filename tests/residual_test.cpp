@@ -1,0 +1,329 @@
+// The shared quasistatic residual and its Jacobian (solvers/quasistatic/residual.h), and the
+// sparse solver wrappers (solvers/quasistatic/sparse_solver.h).
+#include "solvers/quasistatic/residual.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "solvers/quasistatic/sparse_solver.h"
+#include "src/model/contacts.h"
+#include "src/model/error.h"
+#include "src/model/observables.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+using testing::HexagonalLattice;
+using testing::RandomGas;
+
+Parameters Params(double kn = 1e3, double kt = 1e3, double mu = 0.3) {
+  Parameters p;
+  p.kn = kn;
+  p.kt = kt;
+  p.mu = mu;
+  return p;
+}
+
+// A contact-rich frictional configuration: a random gas squeezed affinely to solid fraction
+// phi, contacts refreshed, tangential displacements δ drawn inside the Coulomb cone (a fraction
+// `fill` of the limit). Not an equilibrium: the Jacobian check does not need one.
+State SqueezedGas(int n, double phi, std::uint64_t seed, double fill, const Parameters& p) {
+  State st = RandomGas(n, 0.4, seed, p);
+  st.cell = Cell(st.cell.h() * std::sqrt(0.4 / phi));
+  st.reference_cell = st.cell;
+  RefreshContacts(st);
+  std::mt19937_64 rng(seed + 7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (Contact& c : st.contacts) c.delta = fill * uni(rng) * p.mu * c.fn / p.kt;
+  EvaluateContacts(st);
+  return st;
+}
+
+Eigen::VectorXd RandomIncrement(int n, double scale, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  Eigen::VectorXd x(n);
+  for (int k = 0; k < n; ++k) x[k] = scale * uni(rng);
+  return x;
+}
+
+// Max over entries of |J_ij − J_fd,ij| / max_k |J_ik| (each row on its own scale: force rows,
+// moment rows and stress rows differ by orders of magnitude), J_fd the central difference of
+// r, column by column.
+double JacobianError(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& jac_options,
+                     const ResidualOptions& res_options, double h) {
+  Evaluation ev;
+  SparseMatrix jac;
+  sys.Evaluate(x, jac_options, &ev, &jac);
+  const Eigen::MatrixXd dense = Eigen::MatrixXd(jac);
+  const Eigen::VectorXd row_scale = dense.cwiseAbs().rowwise().maxCoeff().cwiseMax(1e-300);
+  double err = 0;
+  Evaluation ep, em;
+  for (int col = 0; col < sys.num_dofs(); ++col) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp[col] += h;
+    xm[col] -= h;
+    sys.Evaluate(xp, res_options, &ep, nullptr);
+    sys.Evaluate(xm, res_options, &em, nullptr);
+    const Eigen::VectorXd fd = (ep.residual - em.residual) / (2 * h);
+    err = std::max(err, ((fd - dense.col(col)).cwiseAbs().array() / row_scale.array()).maxCoeff());
+  }
+  std::printf("  max_ij |J - J_fd| / max_k |J_ik| = %.3e (%d dofs)\n", err, sys.num_dofs());
+  return err;
+}
+
+TEST(Residual, MatchesSharedModelAtTheReference) {
+  const State st = SqueezedGas(200, 0.86, 3, 0.5, Params());
+  const std::vector<bool> rattler = FindRattlers(st);
+  StepLoad load;
+  load.stress_target = Vec3(0.3, 0.2, 0.1);
+  ResidualSystem sys(st, load, rattler);
+  Evaluation ev;
+  sys.Evaluate(Eigen::VectorXd::Zero(sys.num_dofs()), ResidualOptions{}, &ev);
+  // Forces and moments: r = −(net load) of ComputeDiskLoads for disks without rattler neighbours.
+  State only = st;
+  only.contacts.clear();
+  for (const Contact& c : st.contacts)
+    if (!rattler[c.i] && !rattler[c.j]) only.contacts.push_back(c);
+  const DiskLoads loads = ComputeDiskLoads(only);
+  double err = 0, fmax = 0;
+  for (int i = 0; i < st.NumDisks(); ++i) {
+    for (int c = 0; c < 2; ++c) {
+      fmax = std::max(fmax, std::abs(loads.force[i][c]));
+      if (sys.DiskDof(i, c) >= 0) err = std::max(err, std::abs(ev.residual[sys.DiskDof(i, c)] + loads.force[i][c]));
+    }
+    if (sys.DiskDof(i, 2) >= 0) err = std::max(err, std::abs(ev.residual[sys.DiskDof(i, 2)] + loads.moment[i]));
+  }
+  std::printf("  force/moment mismatch %.3e (max force %.3e)\n", err, fmax);
+  EXPECT_LT(err, 1e-12 * fmax);
+  const Vec3 sigma = StressVec3(only);
+  std::printf("  stress %.12g %.12g %.12g vs Love %.12g %.12g %.12g\n", ev.stress[0], ev.stress[1], ev.stress[2],
+              sigma[0], sigma[1], sigma[2]);
+  EXPECT_LT((ev.stress - sigma).norm(), 1e-12 * sigma.norm());
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(ev.residual[sys.StrainDof(a)], ev.area * (sigma[a] - load.stress_target[a]), 1e-10 * sigma.norm());
+  // Translation removed: the pinned disk keeps only its rotation.
+  EXPECT_EQ(sys.DiskDof(sys.pinned_disk(), 0), -1);
+  EXPECT_GE(sys.DiskDof(sys.pinned_disk(), 2), 0);
+  EXPECT_EQ(sys.num_dofs(), sys.num_disk_dofs() + 3);
+}
+
+TEST(Residual, JacobianMatchesFiniteDifferencesStick) {
+  const State st = SqueezedGas(250, 0.86, 11, 0.5, Params());
+  StepLoad load;
+  load.stress_target = Vec3(1.0, 1.2, 0.1);
+  ResidualSystem sys(st, load);
+  // Small increment: every contact stays inside its Coulomb cone.
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-6, 5);
+  ResidualOptions opt;  // Coulomb, geometric
+  Evaluation ev;
+  sys.Evaluate(x, opt, &ev);
+  std::printf("  %d active contacts, %d sliding\n", ev.n_active, ev.n_sliding);
+  ASSERT_EQ(ev.n_sliding, 0);
+  ASSERT_GT(ev.n_active, 250);
+  EXPECT_LT(JacobianError(sys, x, opt, opt, 1e-7), 1e-7);
+  // The test can fail: the material tangent lacks the prestress terms.
+  ResidualOptions material = opt;
+  material.geometric = false;
+  EXPECT_GT(JacobianError(sys, x, material, opt, 1e-7), 1e-4);
+}
+
+TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
+  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
+  StepLoad load;
+  load.stress_controlled = {true, false, true};  // mixed control: ε22 imposed
+  load.stress_target = Vec3(1.0, 0.0, -0.2);
+  load.strain = Vec3(0.0, 2e-3, 0.0);
+  ResidualSystem sys(st, load);
+  // Every third contact driven far past the Coulomb limit (trial |F_T| = 2 μ F_N).
+  int k = 0;
+  for (ResidualContact& c : sys.mutable_contacts()) {
+    if (k++ % 3) continue;
+    const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
+    c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
+  }
+  EXPECT_EQ(sys.StrainDof(1), -1);
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
+  ResidualOptions opt;
+  Evaluation ev;
+  sys.Evaluate(x, opt, &ev);
+  std::printf("  %d active contacts, %d sliding\n", ev.n_active, ev.n_sliding);
+  ASSERT_GT(ev.n_sliding, 50);
+  EXPECT_LT(JacobianError(sys, x, opt, opt, 1e-7), 1e-7);
+  // The tangent is unsymmetric with sliding contacts.
+  SparseMatrix jac;
+  sys.Evaluate(x, opt, &ev, &jac);
+  const double asym = Eigen::MatrixXd(jac - SparseMatrix(jac.transpose())).cwiseAbs().maxCoeff();
+  std::printf("  max|J - J^T| = %.3e\n", asym);
+  EXPECT_GT(asym, 1e-2 * st.params.kn * st.params.mu);
+}
+
+TEST(Residual, JacobianMatchesFiniteDifferencesNoFrictionLimit) {
+  // kStick ignores the Coulomb limit: δ far beyond it still acts as an elastic spring.
+  State st = SqueezedGas(150, 0.87, 13, 3.0, Params());
+  StepLoad load;
+  load.stress_target = Vec3(0.5, 0.5, 0.0);
+  ResidualSystem sys(st, load);
+  ResidualOptions opt;
+  opt.tangential = TangentialLaw::kStick;
+  Evaluation ev;
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-3, 7);
+  sys.Evaluate(x, opt, &ev);
+  EXPECT_EQ(ev.n_sliding, 0);
+  EXPECT_LT(JacobianError(sys, x, opt, opt, 1e-6), 1e-7);
+}
+
+TEST(Residual, SymmetryOfTheStickingTangent) {
+  const State st = testing::PerturbedHexagonalLattice(16, 16, 14, Params());  // δ = 0: no tangential prestress
+  StepLoad load;
+  ResidualSystem sys(st, load);
+  Evaluation ev;
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(sys.num_dofs());
+  sys.Evaluate(x0, {}, &ev);
+  load.stress_target = ev.stress;  // σ_target = σ₀: C = dσ/dε
+  sys.SetLoad(load);
+  ResidualOptions material;
+  material.geometric = false;
+  SparseMatrix jm, jg;
+  sys.Evaluate(x0, material, &ev, &jm);
+  sys.Evaluate(x0, {}, &ev, &jg);
+  const int nu = sys.num_disk_dofs();
+  const Eigen::MatrixXd m = Eigen::MatrixXd(jm), g = Eigen::MatrixXd(jg);
+  const double asym_m = (m - m.transpose()).cwiseAbs().maxCoeff() / m.cwiseAbs().maxCoeff();
+  // With F_T = 0, the grain block including geometric terms is symmetric (a potential).
+  const Eigen::MatrixXd guu = g.topLeftCorner(nu, nu);
+  const double asym_g = (guu - guu.transpose()).cwiseAbs().maxCoeff() / guu.cwiseAbs().maxCoeff();
+  std::printf("  asymmetry: material %.3e, geometric K_uu %.3e\n", asym_m, asym_g);
+  EXPECT_LT(asym_m, 1e-14);
+  EXPECT_LT(asym_g, 1e-14);
+  // Positive definite grain block (Cholesky succeeds).
+  SparseMatrix kuu = jg.topLeftCorner(nu, nu);
+  kuu.makeCompressed();
+  CholeskySolver chol;
+  EXPECT_TRUE(chol.Factorize(kuu).ok());
+}
+
+TEST(Residual, ApplySolutionAtZeroReproducesTheState) {
+  const State st = HexagonalLattice(6, 6, 0.5, 1e-3, Params());
+  ResidualSystem sys(st, StepLoad{});
+  const State out = sys.ApplySolution(Eigen::VectorXd::Zero(sys.num_dofs()), {});
+  ASSERT_EQ(out.contacts.size(), st.contacts.size());
+  double err = 0;
+  for (size_t k = 0; k < st.contacts.size(); ++k)
+    err = std::max(err, std::abs(out.contacts[k].fn - st.contacts[k].fn) + (out.Branch(out.contacts[k]) - st.Branch(st.contacts[k])).norm());
+  std::printf("  max contact mismatch %.3e\n", err);
+  EXPECT_LT(err, 1e-12);
+  // A uniform strain with u = 0 moves the cell and the disks affinely.
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(sys.num_dofs());
+  x[sys.StrainDof(0)] = 1e-3;
+  const State strained = sys.ApplySolution(x, {});
+  const Vec3 eps = StrainVec3(strained.cell, st.cell);
+  std::printf("  strain %.6g %.6g %.6g\n", eps[0], eps[1], eps[2]);
+  EXPECT_NEAR(eps[0], 1e-3, 1e-15);
+  EXPECT_NEAR(eps[1], 0, 1e-15);
+}
+
+TEST(Residual, BadInput) {
+  State st = HexagonalLattice(4, 4, 0.5, 1e-3, Params());
+  StepLoad load;
+  load.stress_target[1] = std::nan("");
+  EXPECT_THROW(ResidualSystem(st, load), InputError);
+  // No network: a gas is all rattlers.
+  EXPECT_THROW(ResidualSystem(RandomGas(20, 0.2, 1, Params()), StepLoad{}), InputError);
+  ResidualSystem sys(st, StepLoad{});
+  StepLoad mixed;
+  mixed.stress_controlled = {true, false, true};
+  EXPECT_THROW(sys.SetLoad(mixed), InputError);
+}
+
+// ---------------------------------------------------------------- sparse solvers
+
+SparseMatrix Laplacian1d(int n, double shift) {
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < n; ++k) {
+    t.emplace_back(k, k, 2.0 + shift);
+    if (k + 1 < n) t.emplace_back(k, k + 1, -1.0), t.emplace_back(k + 1, k, -1.0);
+  }
+  SparseMatrix a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  a.makeCompressed();
+  return a;
+}
+
+TEST(SparseSolver, CholeskySolvesAndReusesTheAnalysis) {
+  const SparseMatrix a = Laplacian1d(50, 0.01);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(50, 2);
+  CholeskySolver chol;
+  ASSERT_TRUE(chol.Factorize(a).ok());
+  Eigen::MatrixXd x;
+  ASSERT_TRUE(chol.Solve(b, &x));
+  const Eigen::MatrixXd ref = Eigen::MatrixXd(a).ldlt().solve(b);
+  std::printf("  |x - x_dense| = %.3e\n", (x - ref).norm());
+  EXPECT_LT((x - ref).norm(), 1e-10 * ref.norm());
+  const FactorInfo again = chol.Factorize(Laplacian1d(50, 0.02));  // same pattern, new values
+  EXPECT_TRUE(again.ok());
+  EXPECT_TRUE(again.reused_analysis);
+  EXPECT_EQ(chol.analyses(), 1);
+}
+
+TEST(SparseSolver, CholeskyDetectsIndefiniteAndInertiaCountsPivots) {
+  SparseMatrix a = Laplacian1d(30, 0.5);
+  a.coeffRef(7, 7) = -4.0;  // one negative eigenvalue region
+  CholeskySolver chol;
+  const FactorInfo fi = chol.Factorize(a);
+  std::printf("  %s: %s\n", ToString(fi.status), fi.message.c_str());
+  EXPECT_EQ(fi.status, FactorStatus::kNotPositiveDefinite);
+  EXPECT_GE(fi.column, 0);
+  Eigen::MatrixXd x;
+  EXPECT_FALSE(chol.Solve(Eigen::MatrixXd::Ones(30, 1), &x));
+  // Inertia against the dense eigenvalues.
+  const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Eigen::MatrixXd(a)).eigenvalues();
+  const int negative = static_cast<int>((ev.array() < 0).count());
+  const Inertia in = ComputeInertia(a);
+  std::printf("  inertia: %s (dense: %d negative)\n", in.message.c_str(), negative);
+  ASSERT_TRUE(in.ok);
+  EXPECT_EQ(in.negative, negative);
+  EXPECT_EQ(in.zero, 0);
+  // A zero mode: the singular 1-D Laplacian with periodic ends (null vector = constants).
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < 20; ++k) {
+    t.emplace_back(k, k, 2.0);
+    t.emplace_back(k, (k + 1) % 20, -1.0);
+    t.emplace_back((k + 1) % 20, k, -1.0);
+  }
+  SparseMatrix ring(20, 20);
+  ring.setFromTriplets(t.begin(), t.end());
+  ring.makeCompressed();
+  const Inertia z = ComputeInertia(ring);
+  std::printf("  ring: %s\n", z.message.c_str());
+  EXPECT_EQ(z.zero, 1);
+  EXPECT_EQ(z.negative, 0);
+}
+
+TEST(SparseSolver, LuSolvesUnsymmetricAndDetectsSingular) {
+  SparseMatrix a = Laplacian1d(40, 0.1);
+  a.coeffRef(3, 4) = 0.7;  // unsymmetric
+  a.coeffRef(10, 9) = -0.3;
+  LuSolver lu;
+  ASSERT_TRUE(lu.Factorize(a).ok());
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(40, 3);
+  Eigen::MatrixXd x;
+  ASSERT_TRUE(lu.Solve(b, &x));
+  const double err = (Eigen::MatrixXd(a) * x - b).norm();
+  std::printf("  |A x - b| = %.3e\n", err);
+  EXPECT_LT(err, 1e-12 * b.norm());
+  a.coeffRef(3, 4) = 0.6;
+  EXPECT_TRUE(lu.Factorize(a).reused_analysis);
+  EXPECT_EQ(lu.analyses(), 1);
+  SparseMatrix s = a;
+  for (int k = 0; k < 40; ++k) s.coeffRef(5, k) = 0.0;  // a zero row
+  s.makeCompressed();
+  EXPECT_EQ(lu.Factorize(s).status, FactorStatus::kSingular);
+}
+
+}  // namespace
+}  // namespace granprobe
