@@ -9,5 +9,8 @@ void RegisterInfo(CLI::App& app);
 void RegisterImport(CLI::App& app);
 void RegisterExport(CLI::App& app);
 void RegisterModuli(CLI::App& app);
+void RegisterAssemble(CLI::App& app);
+void RegisterBiaxial(CLI::App& app);
+void RegisterEquilibrate(CLI::App& app);
 
 }  // namespace granprobe::cli

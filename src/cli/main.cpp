@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
   cli::RegisterImport(app);
   cli::RegisterExport(app);
   cli::RegisterModuli(app);
+  cli::RegisterAssemble(app);
+  cli::RegisterBiaxial(app);
+  cli::RegisterEquilibrate(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,95 @@
+#include "solvers/dem/dem_solver.h"
+
+#include <chrono>
+
+namespace granprobe {
+
+namespace {
+Observation ToObservation(const DemObservation& d, int n) {
+  Observation o;
+  o.step = d.step;
+  o.time = d.time;
+  o.stress = d.stress;
+  o.strain = d.strain;
+  o.n_disks = n;
+  o.n_contacts = d.n_contacts;
+  o.n_sliding = d.n_sliding;
+  o.kinetic_energy = d.kinetic_energy;
+  return o;
+}
+}  // namespace
+
+DemSolver::DemSolver(const DemSolverOptions& options) : options_(options) { options_.Validate(); }
+
+void ClearDemData(State& state) {
+  for (auto it = state.extra.begin(); it != state.extra.end();) {
+    if (it->first.rfind("dem.", 0) == 0)
+      it = state.extra.erase(it);
+    else
+      ++it;
+  }
+}
+
+AdvanceSummary DemSolver::Advance(State& state, const StopRule& rule, const AdvanceOptions& options) {
+  options.Validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  DemEngine engine(state, rule.relaxation ? options_.relaxation : options_.loading);
+  const int n = state.NumDisks();
+  const std::int64_t check = options.check_every;
+  std::int64_t ckpt = options.checkpoint_every;
+  if (ckpt > 0 && ckpt % check != 0) ckpt += check - ckpt % check;
+  const std::int64_t start = engine.step();
+
+  AdvanceSummary summary;
+  double last_residual = -1;
+  auto observe = [&]() {
+    Observation o = ToObservation(engine.Observe(), n);
+    o.residual = last_residual;
+    return o;
+  };
+  auto test = [&]() -> bool {
+    if (rule.until && rule.until(observe())) {
+      state = engine.ExportState();
+      return true;
+    }
+    if (rule.equilibrium_tol <= 0) return false;
+    const Residuals r = engine.StaticResiduals();
+    last_residual = r.Max();
+    if (r.Below(rule.equilibrium_tol)) {
+      State st = engine.ExportState();
+      // Confirmation by the shared criterion on the exported (static) configuration.
+      if (ComputeResiduals(st, FindRattlers(st)).Below(rule.equilibrium_tol)) {
+        state = std::move(st);
+        return true;
+      }
+    }
+    return false;
+  };
+
+  bool done = test();
+  while (!done) {
+    if (engine.step() - start >= options.max_steps) break;
+    engine.Step();
+    const std::int64_t s = engine.step();
+    if (options.observer && s % options.observe_every == 0)
+      options.observer(observe());
+    if (s % check == 0) {
+      done = test();
+      if (done) break;
+    }
+    if (ckpt > 0 && options.checkpoint && s % ckpt == 0) {
+      engine.ForceRebuild();
+      options.checkpoint(engine.ExportState());
+    }
+  }
+  if (!done) state = engine.ExportState();
+  summary.status = done ? AdvanceSummary::Status::kConverged : AdvanceSummary::Status::kNoConvergence;
+  if (!done) summary.message = "step budget of " + std::to_string(options.max_steps) + " exhausted";
+  summary.steps = engine.step() - start;
+  summary.residuals = ComputeResiduals(state, FindRattlers(state));
+  summary.last = observe();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+}  // namespace granprobe

@@ -1,0 +1,76 @@
+#include "src/cli/dem_run.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "solvers/dem/dem_solver.h"
+#include "src/cli/progress.h"
+#include "src/io/state_file.h"
+#include "src/model/error.h"
+
+namespace granprobe::cli {
+
+void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
+  cmd.add_option("--engine", a.engine, "engine: dem (quasistatic: not available yet)")->capture_default_str();
+  cmd.add_option("--drag", a.dem.relaxation.drag,
+                 "relaxation drag rate on fluctuating velocities and spins, units of sqrt(K_N/m_d)")
+      ->capture_default_str();
+  cmd.add_option("--cell-damping", a.dem.relaxation.cell_damping,
+                 "cell damping eta of stress-controlled components, units of sqrt(m_d K_N)")
+      ->capture_default_str();
+  cmd.add_option("--cell-mass", a.dem.relaxation.cell_mass, "cell inertia M/(A m_d); 0 = overdamped")
+      ->capture_default_str();
+  cmd.add_option("--dt-fraction", a.dem.relaxation.dt_fraction, "time step / sqrt(m_min/K_N)")
+      ->capture_default_str();
+  cmd.add_option("--skin", a.dem.relaxation.skin, "Verlet skin (d)")->capture_default_str();
+  cmd.add_option("--check-every", a.dem.check_every, "steps between equilibrium checks")->capture_default_str();
+  cmd.add_option("--checkpoint", a.checkpoint, "checkpoint file (default: next to the output)");
+  cmd.add_option("--checkpoint-every", a.checkpoint_every, "steps between checkpoints (0 = never)")
+      ->capture_default_str();
+  cmd.add_option("--resume", a.resume, "continue from this checkpoint (same options as the first run)");
+  cmd.add_flag("--quiet", a.quiet, "no progress on stderr");
+}
+
+std::unique_ptr<Engine> MakeEngine(const EngineArgs& a) {
+  Require(a.engine == "dem", "--engine " + a.engine + ": unknown or not available yet (use dem)");
+  Require(a.checkpoint_every >= 0, "--checkpoint-every must be >= 0");
+  DemSolverOptions o = a.dem;
+  // The loading phases share the numerical settings, without the relaxation drag.
+  o.loading.dt_fraction = o.relaxation.dt_fraction;
+  o.loading.skin = o.relaxation.skin;
+  o.loading.cell_damping = o.relaxation.cell_damping;
+  o.loading.cell_mass = o.relaxation.cell_mass;
+  return std::make_unique<DemSolver>(o);
+}
+
+std::function<void(const Observation&)> MakeProgressObserver(const std::string& label, double tol, bool quiet) {
+  if (quiet) return nullptr;
+  auto progress = std::make_shared<Progress>(label);
+  auto first = std::make_shared<double>(-1);
+  return [progress, first, tol](const Observation& o) {
+    double fraction = -1;
+    if (o.residual > 0) {
+      if (*first < 0) *first = std::max(o.residual, 10 * tol);
+      fraction = std::clamp(std::log(*first / o.residual) / std::log(*first / tol), 0.0, 1.0);
+    }
+    char info[160];
+    std::snprintf(info, sizeof info, "p %.4f s22/s11 %.4f z %.3f residual %.2e", 0.5 * (o.stress[0] + o.stress[1]),
+                  o.StressRatio(), o.n_disks ? 2.0 * o.n_contacts / o.n_disks : 0.0, o.residual);
+    progress->Update(fraction, o.step, info);
+  };
+}
+
+std::function<void(const State&)> MakeCheckpointWriter(const std::string& path, std::shared_ptr<bool> written) {
+  return [path, written](const State& st) {
+    WriteState(st, path);
+    *written = true;
+  };
+}
+
+std::string SaveFailureState(const State& state, const std::string& path, bool checkpoint_written) {
+  if (checkpoint_written) return "resume with --resume " + path + " (last checkpoint)";
+  WriteState(state, path);
+  return "last state in " + path;
+}
+
+}  // namespace granprobe::cli

@@ -1,0 +1,83 @@
+// `granprobe equilibrate STATE -o OUT [--stress s11,s22,s12] [--fixed-cell] [--tol 1e-4]
+//  [--engine dem]`: relax a state to static equilibrium (DESIGN.md §2).
+#include <filesystem>
+#include <iostream>
+
+#include "src/cli/commands.h"
+#include "src/cli/common.h"
+#include "src/cli/dem_run.h"
+#include "src/io/state_file.h"
+#include "src/model/error.h"
+#include "src/protocols/equilibrate.h"
+
+namespace granprobe::cli {
+
+namespace {
+
+struct EquilibrateArgs {
+  std::string input;
+  std::string output;
+  std::string stress;
+  EquilibrateOptions options;
+  bool json = false;
+  EngineArgs engine;
+};
+
+void RunEquilibrate(EquilibrateArgs& a) {
+  if (!a.stress.empty()) a.options.stress = ParseTriple(a.stress, "--stress");
+  a.options.Validate();
+  auto engine = MakeEngine(a.engine);
+  const bool resume = !a.engine.resume.empty();
+  State st = ReadState(resume ? a.engine.resume : a.input);
+  const std::string ckpt = a.engine.checkpoint.empty() ? a.output + ".checkpoint.h5" : a.engine.checkpoint;
+  AdvanceOptions adv;
+  adv.check_every = a.engine.dem.check_every;
+  adv.observe_every = 100;
+  adv.observer = MakeProgressObserver("equilibrate", a.options.tol, a.engine.quiet);
+  adv.checkpoint_every = a.engine.checkpoint_every;
+  auto written = std::make_shared<bool>(false);
+  adv.checkpoint = MakeCheckpointWriter(ckpt, written);
+  const std::int64_t step0 = st.step;
+  const AdvanceSummary s = Equilibrate(st, *engine, a.options, adv, resume);
+  if (!s.ok()) {
+    const std::string note = SaveFailureState(st, ckpt, *written);
+    throw SolverFailure("equilibrate: " + s.BriefReport() + " (" + note + ")");
+  }
+  st.provenance = MakeProvenance(st.provenance.seed);
+  WriteState(st, a.output);
+  std::filesystem::remove(ckpt);
+  const Vec3 sigma = StressVec3(st);
+  if (a.json) {
+    nlohmann::json j;
+    j["output"] = a.output;
+    j["steps"] = s.steps;
+    j["total_steps"] = st.step - step0;
+    j["seconds"] = s.seconds;
+    j["max_force_residual"] = s.residuals.max_force;
+    j["max_moment_residual"] = s.residuals.max_moment;
+    j["max_stress_residual"] = s.residuals.max_stress_error;
+    j["stress"] = {sigma[0], sigma[1], sigma[2]};
+    j["status"] = "converged";
+    PrintJson(j);
+  } else {
+    std::cout << "equilibrated: " << s.BriefReport() << " -> " << a.output << "\n";
+  }
+}
+
+}  // namespace
+
+void RegisterEquilibrate(CLI::App& app) {
+  auto args = std::make_shared<EquilibrateArgs>();
+  CLI::App* cmd = app.add_subcommand("equilibrate", "relax a state to static equilibrium (damped DEM)");
+  cmd->add_option("state", args->input, "input state file")->required();
+  cmd->add_option("-o,--output", args->output, "output state file")->required();
+  cmd->add_option("--stress", args->stress, "stress targets s11,s22,sqrt2*s12 (P) on all three components");
+  cmd->add_flag("--fixed-cell", args->options.fixed_cell, "hold the cell fixed");
+  cmd->add_option("--tol", args->options.tol, "equilibrium tolerance")->capture_default_str();
+  cmd->add_option("--max-steps", args->options.max_steps, "step budget")->capture_default_str();
+  cmd->add_flag("--json", args->json, "machine-readable summary");
+  AddEngineOptions(*cmd, args->engine);
+  cmd->callback([args] { RunEquilibrate(*args); });
+}
+
+}  // namespace granprobe::cli

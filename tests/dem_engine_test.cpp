@@ -1,0 +1,177 @@
+// Explicit DEM engine: NVE energy drift ∝ dt² and momentum conservation on a compressed
+// frictionless packing; a stress-controlled cell converging to its target (hexagonal lattice:
+// analytic spacing); checkpoint/resume bit-identical (in memory and through the state file).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "solvers/dem/dem_engine.h"
+#include "solvers/dem/dem_solver.h"
+#include "src/io/state_file.h"
+#include "src/model/contacts.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+Control FixedCell() {
+  Control c;
+  c.mode.fill(ControlMode::kStrainRate);
+  c.value = {0, 0, 0};
+  return c;
+}
+
+// A random gas squeezed affinely to φ ≈ 0.88 (many overlaps), with random velocities.
+State CompressedPacking(double mu) {
+  Parameters p;
+  p.kn = p.kt = 1e3;
+  p.mu = mu;
+  State st = testing::RandomGas(200, 0.45, 7, p);
+  const double scale = std::sqrt(0.45 / 0.88);
+  st.cell = Cell(st.cell.h() * scale);
+  st.reference_cell = st.cell;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0.0, 0.05);
+  Vec2 mom = Vec2::Zero();
+  double mass = 0;
+  for (int i = 0; i < st.NumDisks(); ++i) {
+    st.v[i] = Vec2(g(rng), g(rng));
+    st.omega[i] = g(rng);
+    mom += st.Mass(i) * st.v[i];
+    mass += st.Mass(i);
+  }
+  for (int i = 0; i < st.NumDisks(); ++i) st.v[i] -= mom / mass;  // zero total momentum
+  RefreshContacts(st);
+  st.control = FixedCell();
+  return st;
+}
+
+// Max |E(t) − E(0)| / E(0) over a run of fixed physical duration.
+double EnergyDrift(const State& st, double dt_fraction, double duration, Vec2* momentum_change) {
+  DemOptions o;
+  o.dt_fraction = dt_fraction;
+  o.contact_damping = false;
+  DemEngine e(st, o);
+  const double e0 = e.KineticEnergy() + e.ElasticEnergy();
+  const Vec2 p0 = e.Momentum();
+  double worst = 0;
+  const auto steps = static_cast<std::int64_t>(std::llround(duration / e.dt()));
+  Vec2 dp = Vec2::Zero();
+  for (std::int64_t k = 0; k < steps; ++k) {
+    e.Step();
+    worst = std::max(worst, std::abs(e.KineticEnergy() + e.ElasticEnergy() - e0) / e0);
+    const Vec2 d = e.Momentum() - p0;
+    if (d.norm() > dp.norm()) dp = d;
+  }
+  if (momentum_change) *momentum_change = dp;
+  return worst;
+}
+
+TEST(DemEngine, NveEnergyDriftShrinksAsDtSquared) {
+  const State st = CompressedPacking(0.0);
+  ASSERT_GT(st.contacts.size(), 200u);
+  const double duration = 2.0;  // ≈ 60 contact times at κ = 10³
+  Vec2 dp1, dp2;
+  const double d1 = EnergyDrift(st, 0.1, duration, &dp1);
+  const double d2 = EnergyDrift(st, 0.05, duration, &dp2);
+  std::printf("energy drift dt: %.3e, dt/2: %.3e, ratio %.2f (expected ~4)\n", d1, d2, d1 / d2);
+  EXPECT_LT(d1, 1e-2);
+  EXPECT_GT(d1 / d2, 3.0);
+  EXPECT_LT(d1 / d2, 5.5);
+  std::printf("momentum change: %.3e %.3e\n", dp1.norm(), dp2.norm());
+  EXPECT_LT(dp1.norm(), 1e-10);
+  EXPECT_LT(dp2.norm(), 1e-10);
+}
+
+TEST(DemEngine, StressControlledCellReachesAnalyticHexagonalSpacing) {
+  // Hexagonal lattice of equal disks: σ11 = σ22 = √3·K_N·h/a with a = 2r − h, so the target P
+  // fixes h = 2rP/(√3K_N + P), independently of the starting overlap.
+  Parameters p;
+  p.kn = p.kt = 1e3;
+  p.mu = 0.0;
+  const double r = 0.5, target = 1.0;
+  State st = testing::HexagonalLattice(8, 8, r, 2e-3, p);
+  st.control = Control::Isotropic(target);
+  st.control.mode[2] = ControlMode::kStrainRate;  // keep the cell rectangular
+  DemSolverOptions so;
+  DemSolver solver(so);
+  StopRule rule;
+  rule.equilibrium_tol = 1e-9;
+  AdvanceOptions ao;
+  ao.max_steps = 200000;
+  const AdvanceSummary s = solver.Advance(st, rule, ao);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  const double h_expected = 2 * r * target / (std::sqrt(3.0) * p.kn + target);
+  const double a = st.cell.h()(0, 0) / 8;
+  const Vec3 sigma = StressVec3(st);
+  std::printf("spacing %.12f expected %.12f; stress %.3e %.3e (%lld steps)\n", a, 2 * r - h_expected, sigma[0],
+              sigma[1], static_cast<long long>(s.steps));
+  EXPECT_NEAR(a, 2 * r - h_expected, 1e-9);
+  EXPECT_NEAR(sigma[0], target, 1e-8);
+  EXPECT_NEAR(sigma[1], target, 1e-8);
+}
+
+void ExpectSameBits(const State& a, const State& b) {
+  ASSERT_EQ(a.NumDisks(), b.NumDisks());
+  auto same = [](const void* x, const void* y, size_t n) { return std::memcmp(x, y, n) == 0; };
+  const size_t n = a.NumDisks();
+  EXPECT_TRUE(same(a.s.data(), b.s.data(), n * sizeof(Vec2)));
+  EXPECT_TRUE(same(a.v.data(), b.v.data(), n * sizeof(Vec2)));
+  EXPECT_TRUE(same(a.theta.data(), b.theta.data(), n * sizeof(double)));
+  EXPECT_TRUE(same(a.omega.data(), b.omega.data(), n * sizeof(double)));
+  EXPECT_TRUE(same(a.cell.h().data(), b.cell.h().data(), 4 * sizeof(double)));
+  EXPECT_TRUE(same(a.cell_rate.data(), b.cell_rate.data(), 4 * sizeof(double)));
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(std::memcmp(&a.time, &b.time, sizeof(double)), 0);
+  ASSERT_EQ(a.contacts.size(), b.contacts.size());
+  for (size_t c = 0; c < a.contacts.size(); ++c) {
+    EXPECT_EQ(a.contacts[c].i, b.contacts[c].i);
+    EXPECT_EQ(a.contacts[c].j, b.contacts[c].j);
+    EXPECT_EQ(a.contacts[c].k, b.contacts[c].k);
+    EXPECT_EQ(std::memcmp(&a.contacts[c].delta, &b.contacts[c].delta, sizeof(double)), 0) << "contact " << c;
+  }
+}
+
+TEST(DemEngine, CheckpointResumeIsBitIdentical) {
+  // Frictional packing under a mixed control (σ11 stress, ε22 rate) so that every part of the
+  // integrator (cell dynamics, history, rebuilds) is exercised.
+  State start = CompressedPacking(0.3);
+  start.control.mode = {ControlMode::kStress, ControlMode::kStrainRate, ControlMode::kStress};
+  start.control.value = {5.0, 1e-2, 0.0};
+  DemSolverOptions so;
+  DemSolver solver(so);
+  StopRule rule;
+  rule.relaxation = false;
+  rule.until = [](const Observation&) { return false; };
+  AdvanceOptions ao;
+  ao.max_steps = 3000;
+  ao.checkpoint_every = 1000;
+  std::vector<State> checkpoints;
+  ao.checkpoint = [&](const State& st) { checkpoints.push_back(st); };
+  State full = start;
+  solver.Advance(full, rule, ao);
+  ASSERT_EQ(checkpoints.size(), 3u);
+  EXPECT_EQ(checkpoints[0].step, 1000);
+
+  // In memory, from the checkpoint at step 1000.
+  State resumed = checkpoints[0];
+  ao.checkpoint = nullptr;
+  ao.max_steps = 2000;
+  solver.Advance(resumed, rule, ao);
+  ExpectSameBits(full, resumed);
+
+  // Through the HDF5 state file.
+  const std::string dir = testing::TempDir("dem_ckpt");
+  WriteState(checkpoints[1], dir + "/ckpt.h5");
+  State from_file = ReadState(dir + "/ckpt.h5");
+  ao.max_steps = 1000;
+  solver.Advance(from_file, rule, ao);
+  ExpectSameBits(full, from_file);
+  std::printf("resumed runs reproduce step %lld bit for bit (%zu contacts)\n", static_cast<long long>(full.step),
+              full.contacts.size());
+}
+
+}  // namespace
+}  // namespace granprobe
