@@ -1,0 +1,185 @@
+// The quasistatic engine (DESIGN.md §4–§5, docs/quasistatic.md): from an equilibrated state,
+// apply a load step (per component a stress target or a strain increment) and find the new
+// equilibrium directly, by semismooth Newton on the shared residual (residual.h) with the
+// Coulomb law integrated by an implicit return mapping over the step.
+//
+//   SolveStep        one step, adaptively sub-stepped (the friction history is path dependent:
+//                    sub-steps follow the load linearly from the input state to the target),
+//   FollowStressPath the proportional path σ₀ + t·δσ⃗ with a record at each requested amplitude,
+//   SolveStepIpopt   the same step as a constrained optimisation solved by Ipopt (cross-check).
+//
+// QuasistaticSolver keeps the factorization of the input state's sticking tangent and reuses
+// it across iterations, steps and directions (probe batches on one state: build one solver and
+// call FollowStressPath per direction).
+//
+// Units as DESIGN §1 (P, d, K_N); 3-vectors (x11, x22, √2·x12); strains compressive positive,
+// relative to the cell of the input state unless stated otherwise.
+#pragma once
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "solvers/quasistatic/residual.h"
+#include "src/model/observables.h"
+#include "src/model/state.h"
+
+namespace granprobe {
+
+// The control of one step: per component (11, 22, 12) a stress target σ⃗ (P) or an imposed
+// strain increment ε⃗ relative to the input state's cell. Same struct as the residual's.
+using StepControl = StepLoad;
+// All three components stress-controlled at `target` (P).
+StepControl StressStep(const Vec3& target);
+// Mixed: components with stress_controlled[a] get target[a], the others strain increment[a].
+StepControl MixedStep(const std::array<bool, 3>& stress_controlled, const Vec3& target, const Vec3& increment);
+
+enum class LinearSolverType {
+  kAuto,            // CHOLMOD while every contact sticks, UMFPACK with sliding
+  kLu,              // UMFPACK always
+  kPreconditioned,  // GMRES preconditioned by the Cholesky factor of the input's sticking
+                    // tangent (no refactorization while the tangent stays close); LU fallback
+};
+const char* ToString(LinearSolverType type);
+
+// What to do with an input state that is not in equilibrium to `tol`.
+enum class InputPolicy {
+  kPolish,  // polish it at its own stress targets (a warning in the summary) if its residual
+            // is below `max_input_residual`, otherwise InputError
+  kRefuse,  // InputError unless its residual is below `tol`
+};
+
+struct QuasistaticOptions {
+  double tol = 1e-9;             // equilibrium: max|F| (P·d), max|Γ| (P·d²), max|σ−σ_t| (P); > 0
+  int max_iterations = 40;       // Newton iterations per sub-step (> 0)
+  int initial_substeps = 1;      // sub-steps a step starts with (≥ 1)
+  int max_halvings = 14;         // a sub-step is halved at most this many times (≥ 0)
+  int max_substeps = 100000;     // total sub-steps of one step before kNoConvergence (> 0)
+  // Halve a sub-step when more than this fraction of the contacts change status (stick/slide,
+  // open/closed) in it; grow (×2) after `grow_after` easy sub-steps. In [0, 1].
+  double max_status_change_fraction = 0.1;
+  int grow_after = 2;            // (≥ 1)
+  int easy_iterations = 6;       // a converged sub-step with at most this many iterations is easy
+  bool line_search = true;       // backtracking on the merit ½|r|² (Armijo)
+  int max_line_search = 20;      // backtracking steps (> 0)
+  double armijo = 1e-4;          // sufficient decrease coefficient in (0, 0.5)
+  LinearSolverType linear_solver = LinearSolverType::kAuto;
+  bool geometric = true;         // geometric (prestress) terms in the tangent (exact Newton)
+  double neighbor_skin = 0.3;    // Verlet skin (d) for contacts forming during a step (> 0)
+  // Disks that lose their force-carrying contacts (or form a local mechanism: zero/negative
+  // pivots localised on a few disks) are taken out; they rejoin when they touch again.
+  bool remove_rattlers = true;
+  // Load limit: a step whose strain |ε⃗| from the input grows beyond this (absolute, e.g. a
+  // sliding mechanism that carries no more load) is reported kLoadLimit. (> 0)
+  double max_strain = 0.05;
+  InputPolicy input_policy = InputPolicy::kPolish;
+  double max_input_residual = 1e-2;  // kPolish accepts inputs up to this residual (≥ tol)
+  bool keep_states = true;       // FollowStressPath: keep the state of each record
+  int verbosity = 0;             // 0 silent, 1 per sub-step, 2 per iteration (stderr)
+  void Validate() const;         // InputError naming the field
+};
+
+// Per-contact plastic (sliding) tangential displacement accumulated over a step:
+// slip = Σ over sub-steps of (δ_trial − δ) (length, signed along t), for contacts that slid.
+struct ContactSlip {
+  int i = 0, j = 0;
+  Int2 k = Int2::Zero();
+  Vec2 normal = Vec2::Zero();  // unit normal i→j at the end of the step
+  double slip = 0;
+};
+
+struct StepSummary {
+  enum class Status {
+    kConverged,
+    kNoConvergence,  // Newton did not reach tol within the iteration / sub-step budgets
+    kUnstable,       // singular or indefinite tangent: no nearby equilibrium (regime II)
+    kLoadLimit,      // the load exceeds what the packing can carry (strain runs away)
+    kFailure,        // linear solver error, non-finite numbers, …
+  };
+  Status status = Status::kFailure;
+  std::string message;
+  std::vector<std::string> warnings;     // e.g. the input was polished first
+  int iterations = 0;                    // Newton iterations, all sub-steps
+  int linear_solves = 0;
+  int factorizations = 0;                // numeric factorizations (Cholesky + LU)
+  int symbolic_analyses = 0;
+  std::vector<double> residual_history;  // max residual (P·d) after each iteration, all sub-steps
+  int n_substeps = 0;                    // accepted sub-steps
+  int n_rejected_substeps = 0;           // halved sub-steps
+  int n_sliding = 0;                     // sliding contacts at the end
+  int n_slid = 0;                        // contacts that slid at some sub-step
+  int n_opened = 0;                      // contacts of the input that opened
+  int n_created = 0;                     // contacts formed during the step (and still closed)
+  int n_rattlers_removed = 0;            // disks taken out during the step
+  int n_rattlers_rejoined = 0;
+  Residuals residuals;                   // final equilibrium residuals (DESIGN §2)
+  double seconds = 0;
+  bool ok() const { return status == Status::kConverged; }
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+const char* ToString(StepSummary::Status status);
+
+struct StepResult {
+  State state;                     // the new equilibrium (valid only if summary.ok())
+  StepSummary summary;
+  Vec3 strain = Vec3::Zero();      // δε⃗ of the step, relative to the input cell
+  Vec3 stress = Vec3::Zero();      // σ⃗ at the end (P)
+  std::vector<ContactSlip> slips;  // contacts that slid during the step
+};
+
+// One record of a path: the equilibrium at σ₀ + amplitude·base·d̂.
+struct PathRecord {
+  double amplitude = 0;            // k (multiple of the base)
+  Vec3 dsig = Vec3::Zero();        // δσ⃗ applied (P)
+  Vec3 deps = Vec3::Zero();        // δε⃗ measured from the input state
+  StepSummary summary;             // of the path segment that reached this record
+  std::vector<ContactSlip> slips;  // cumulated from σ₀
+  State state;                     // if options.keep_states
+};
+
+struct PathResult {
+  std::vector<PathRecord> records;  // one per requested amplitude reached (in order)
+  StepSummary summary;              // overall; status of the first failure, if any
+  bool ok() const { return summary.ok(); }
+};
+
+class QuasistaticSolver {
+ public:
+  // Takes the input state (polished or refused according to options.input_policy; throws
+  // InputError on bad input or options).
+  QuasistaticSolver(const State& state, const QuasistaticOptions& options);
+  ~QuasistaticSolver();
+  QuasistaticSolver(const QuasistaticSolver&) = delete;
+  QuasistaticSolver& operator=(const QuasistaticSolver&) = delete;
+
+  // The (possibly polished) input state and its stress σ⃗₀ (P).
+  const State& state() const;
+  Vec3 stress() const;
+  const std::vector<std::string>& warnings() const;  // from polishing the input
+
+  StepResult SolveStep(const StepControl& control);
+  // Proportional path σ₀ + t·base·d̂ (d̂ = dsig_direction/|dsig_direction|, base in P),
+  // all components stress-controlled; records at each amplitude (increasing, > 0).
+  PathResult FollowStressPath(const Vec3& dsig_direction, double base, const std::vector<double>& amplitudes);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Convenience wrappers over QuasistaticSolver.
+StepResult SolveStep(const State& state, const StepControl& control, const QuasistaticOptions& options);
+PathResult FollowStressPath(const State& state, const Vec3& dsig_direction, double base,
+                            const std::vector<double>& amplitudes, const QuasistaticOptions& options);
+
+// Polishes `state` to options.tol at its own control (stress targets of the stress-controlled
+// components, the strain-controlled ones held fixed).
+StepResult Polish(const State& state, const QuasistaticOptions& options);
+
+// The same step as an optimisation solved by Ipopt (small systems, a few hundred disks):
+// minimise the incremental potential (normal + tangential springs, work of the stress targets,
+// regularised dissipation μF_N|slip|) with F_N in the dissipation fixed and iterated.
+StepResult SolveStepIpopt(const State& state, const StepControl& control, const QuasistaticOptions& options);
+
+}  // namespace granprobe
