@@ -76,8 +76,15 @@ struct CholeskySolver::Impl {
   cholmod_factor* factor = nullptr;
   Pattern pattern;
   bool valid = false;
-  Impl() {
+  explicit Impl(Ordering ordering) {
     cholmod_start(&common);
+    if (ordering != Ordering::kDefault) {
+      common.nmethods = 1;
+      common.method[0].ordering = ordering == Ordering::kAmd     ? CHOLMOD_AMD
+                                  : ordering == Ordering::kMetis ? CHOLMOD_METIS
+                                                                 : CHOLMOD_NESDIS;
+      common.postorder = 1;
+    }
     common.supernodal = CHOLMOD_SUPERNODAL;
     common.final_ll = 1;
     common.print = 0;
@@ -89,7 +96,7 @@ struct CholeskySolver::Impl {
   }
 };
 
-CholeskySolver::CholeskySolver() : impl_(std::make_unique<Impl>()) {}
+CholeskySolver::CholeskySolver(Ordering ordering) : impl_(std::make_unique<Impl>(ordering)) {}
 CholeskySolver::~CholeskySolver() = default;
 
 FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {

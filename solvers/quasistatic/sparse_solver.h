@@ -41,7 +41,10 @@ struct FactorInfo {
 // triangle is read (store both triangles or the lower one).
 class CholeskySolver {
  public:
-  CholeskySolver();
+  // Fill-reducing ordering of the symbolic analysis. kDefault is CHOLMOD's choice (AMD, then
+  // METIS if AMD fills badly); kMetis and kNestedDissection are nested dissections.
+  enum class Ordering { kDefault, kAmd, kMetis, kNestedDissection };
+  explicit CholeskySolver(Ordering ordering = Ordering::kDefault);
   ~CholeskySolver();
   CholeskySolver(const CholeskySolver&) = delete;
   CholeskySolver& operator=(const CholeskySolver&) = delete;

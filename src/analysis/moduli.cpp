@@ -93,7 +93,7 @@ ModuliSummary ComputeModuli(const State& state, const ModuliOptions& options, Sp
   if (stiffness) *stiffness = jac;
 
   // Factorization of the symmetric part; a failure is diagnosed, never turned into numbers.
-  CholeskySolver chol;
+  CholeskySolver chol(options.ordering);
   const FactorInfo fi = chol.Factorize(kuu);
   s.analyze_seconds = fi.analyze_seconds;
   s.factor_seconds = fi.factor_seconds;

@@ -21,6 +21,7 @@ struct ModuliOptions {
                                         // of the exact K_uu on the Cholesky factor of its symmetric part)
   int max_refinement = 20;            // refinement sweeps before giving up (> 0)
   double zero_pivot_tolerance = 1e-10;  // |D_k| ≤ this·max|D| counts as a zero pivot (diagnosis)
+  CholeskySolver::Ordering ordering = CholeskySolver::Ordering::kDefault;  // fill-reducing ordering
   void Validate() const;
 };
 
