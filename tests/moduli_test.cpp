@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "solvers/dem/dem_solver.h"
 #include "solvers/minimize/enthalpy_assembly.h"
 #include "solvers/quasistatic/residual.h"
 #include "solvers/quasistatic/sparse_solver.h"
@@ -192,6 +193,64 @@ TEST(Moduli, MatchesDirectFiniteStrainResponse) {
   std::printf("  max relative difference %.3e\n", err);
   EXPECT_LT(err, 1e-5);
   EXPECT_GT(measured(0, 0), 0);  // compressive-positive: compressing raises the stress
+}
+
+// The direct measurement of issue 3: the explicit DEM applies a tiny strain increment ±δε_a
+// at a constant rate (cell strain-controlled, all contacts stay stuck), then relaxes at fixed
+// cell to a tight tolerance; the secant (σ⁺ − σ⁻)/(ε⁺ − ε⁻) of the Love stress is column a of C.
+TEST(Moduli, AgreesWithExplicitDem) {
+  REQUIRE_PACKING();
+  const ModuliSummary s = ComputeModuli(st, ModuliOptions{});
+  ASSERT_TRUE(s.ok());
+  DemSolver dem;
+  const double de = 2e-6, rate = 5e-7;  // loading over ~2000 time steps (κ = 10³)
+  Mat3 measured;
+  long steps = 0;
+  for (int a = 0; a < 3; ++a) {
+    Vec3 sigma[2], eps[2];
+    for (int k = 0; k < 2; ++k) {
+      const double sign = k == 0 ? 1.0 : -1.0;
+      State w = st;
+      ClearDemData(w);
+      w.reference_cell = w.cell;
+      w.cell_rate = Mat2::Zero();
+      w.control.mode.fill(ControlMode::kStrainRate);
+      w.control.value = {0.0, 0.0, 0.0};
+      w.control.value[a] = sign * rate;
+      StopRule load;
+      load.relaxation = false;
+      load.until = [&](const Observation& o) { return sign * o.strain[a] >= de; };
+      AdvanceOptions ao;
+      ao.check_every = 1;
+      ao.max_steps = 100000;
+      const AdvanceSummary ls = dem.Advance(w, load, ao);
+      ASSERT_TRUE(ls.ok()) << ls.BriefReport();
+      w.control.value = {0.0, 0.0, 0.0};  // fixed cell
+      StopRule relax;
+      relax.equilibrium_tol = 1e-9;
+      relax.relaxation = true;
+      ao.check_every = 10;
+      ao.max_steps = 2000000;
+      const AdvanceSummary rs = dem.Advance(w, relax, ao);
+      ASSERT_TRUE(rs.ok()) << rs.BriefReport();
+      steps += ls.steps + rs.steps;
+      EXPECT_EQ(SlidingFraction(w), 0.0);
+      sigma[k] = StressVec3(w);
+      eps[k] = StrainVec3(w.cell, st.cell);
+    }
+    EXPECT_LT(std::abs(eps[0][(a + 1) % 3]) + std::abs(eps[0][(a + 2) % 3]), 1e-15);
+    measured.col(a) = (sigma[0] - sigma[1]) / (eps[0][a] - eps[1][a]) / st.params.kn;
+  }
+  std::printf("  %ld DEM steps\n  C (condensed)                       |  C (DEM, +-%.0e strain, relaxed to 1e-9)\n", steps,
+              de);
+  for (int r = 0; r < 3; ++r)
+    std::printf("   %10.6f %10.6f %10.6f   |  %10.6f %10.6f %10.6f\n", s.C(r, 0), s.C(r, 1), s.C(r, 2), measured(r, 0),
+                measured(r, 1), measured(r, 2));
+  const double err = (measured - s.C).cwiseAbs().maxCoeff() / s.C.cwiseAbs().maxCoeff();
+  std::printf("  max |C_dem - C| / max |C| = %.3e\n", err);
+  // Issue 3 asks for 1 %. Measured 1.5·10⁻⁴ at δε = 2·10⁻⁶; at δε = 10⁻⁵ it is 5·10⁻³, from
+  // contacts whose overlap (≲ δε·d) changes by O(1): the secant is then no longer the tangent.
+  EXPECT_LT(err, 1e-3);
 }
 
 State Relabel(const State& st, std::uint64_t seed) {
