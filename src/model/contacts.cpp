@@ -36,7 +36,8 @@ void RefreshContacts(State& state) {
     if (c.i < c.j)
       history[{c.i, c.j, c.k[0], c.k[1]}] = c.delta;
     else
-      history[{c.j, c.i, -c.k[0], -c.k[1]}] = -c.delta;  // t flips with the branch
+      // Reversing i↔j flips n and t together, so F_T (and δ) along the new t is unchanged.
+      history[{c.j, c.i, -c.k[0], -c.k[1]}] = c.delta;
   }
   const auto pairs = FindPairs(state.cell, state.s, state.radius, 0.0);
   std::vector<Contact> next;
