@@ -32,7 +32,7 @@ struct DemSolverOptions {
   static DemOptions LoadingDefaults() { return DemOptions{}; }
   static DemOptions RelaxationDefaults() {
     DemOptions o;
-    o.drag = 0.1;
+    o.drag = 0.2;
     o.cell_damping = 0.3;
     return o;
   }

@@ -62,7 +62,7 @@ void RunBiaxialCommand(BiaxialArgs& a) {
   AdvanceOptions adv;
   adv.check_every = a.engine.dem.check_every;
   adv.observe_every = 100;
-  adv.observer = MakeProgressObserver("biaxial", a.options.tol, a.engine.quiet);
+  adv.observer = MakeProgressObserver("biaxial", a.options.tol, a.engine.quiet, a.options.stops.back());
   adv.checkpoint_every = a.engine.checkpoint_every;
   auto ckpt_written = std::make_shared<bool>(false);
   adv.checkpoint = MakeCheckpointWriter(ckpt, ckpt_written);

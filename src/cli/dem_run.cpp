@@ -43,13 +43,16 @@ std::unique_ptr<Engine> MakeEngine(const EngineArgs& a) {
   return std::make_unique<DemSolver>(o);
 }
 
-std::function<void(const Observation&)> MakeProgressObserver(const std::string& label, double tol, bool quiet) {
+std::function<void(const Observation&)> MakeProgressObserver(const std::string& label, double tol, bool quiet,
+                                                             double final_ratio) {
   if (quiet) return nullptr;
   auto progress = std::make_shared<Progress>(label);
   auto first = std::make_shared<double>(-1);
-  return [progress, first, tol](const Observation& o) {
+  return [progress, first, tol, final_ratio](const Observation& o) {
     double fraction = -1;
-    if (o.residual > 0) {
+    if (final_ratio > 1) {
+      fraction = std::clamp((o.StressRatio() - 1.0) / (final_ratio - 1.0), 0.0, 1.0);
+    } else if (o.residual > 0) {
       if (*first < 0) *first = std::max(o.residual, 10 * tol);
       fraction = std::clamp(std::log(*first / o.residual) / std::log(*first / tol), 0.0, 1.0);
     }

@@ -28,9 +28,10 @@ void AddEngineOptions(CLI::App& cmd, EngineArgs& args);
 // Validates the options and builds the engine (InputError on an unknown engine).
 std::unique_ptr<Engine> MakeEngine(const EngineArgs& args);
 
-// Observer printing progress (label; relaxation: fraction from the residual towards tol).
+// Observer printing progress: the fraction is (σ22/σ11 − 1)/(final_ratio − 1) when
+// final_ratio > 1 (biaxial), else the log-progress of the residual towards tol.
 std::function<void(const Observation&)> MakeProgressObserver(const std::string& label, double tol,
-                                                             bool quiet);
+                                                             bool quiet, double final_ratio = 0);
 
 // Atomic checkpoint writer to `path`; *written is set once it has written.
 std::function<void(const State&)> MakeCheckpointWriter(const std::string& path, std::shared_ptr<bool> written);
