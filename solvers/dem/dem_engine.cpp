@@ -105,7 +105,7 @@ void DemEngine::BuildPairs(const std::vector<Contact>* contacts) {
       if (c.i < c.j)
         carried.push_back({c.i, c.j, c.k[0], c.k[1], c.delta});
       else
-        carried.push_back({c.j, c.i, -c.k[0], -c.k[1], -c.delta});  // t flips with the branch
+        carried.push_back({c.j, c.i, -c.k[0], -c.k[1], c.delta});  // n and t flip together: δ kept
     }
   } else {
     for (const Pair& p : pairs_)
