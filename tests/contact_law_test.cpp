@@ -46,6 +46,27 @@ TEST(ContactLaw, OpenContactIsDeletedWithHistory) {
   EXPECT_EQ(st.contacts[0].delta, 0.0);  // a new contact starts at δ = 0
 }
 
+TEST(ContactLaw, ReversedContactKeepsItsForcesOnRefresh) {
+  Parameters p;
+  p.mu = 1.0;
+  State st = TwoDisks(-0.01, p);
+  Contact reversed = st.contacts[0];  // stored as j→i: same physical contact
+  std::swap(reversed.i, reversed.j);
+  reversed.k = -reversed.k;
+  reversed.delta = 2e-3;
+  st.contacts = {reversed};
+  EvaluateContacts(st);
+  const DiskLoads before = ComputeDiskLoads(st);
+  RefreshContacts(st);  // re-created as i < j with the history carried over
+  ASSERT_EQ(st.contacts.size(), 1u);
+  EXPECT_EQ(st.contacts[0].i, 0);
+  const DiskLoads after = ComputeDiskLoads(st);
+  for (int d = 0; d < 2; ++d) {
+    EXPECT_NEAR((after.force[d] - before.force[d]).norm(), 0.0, 1e-12) << "disk " << d;
+    EXPECT_NEAR(after.moment[d], before.moment[d], 1e-12) << "disk " << d;
+  }
+}
+
 TEST(ContactLaw, TangentialLoadingToCoulombLimitThenSliding) {
   const double kt = 2.0, mu = 0.3, fn = 1.0;
   double delta = 0;
