@@ -58,6 +58,9 @@ struct QuasistaticOptions {
   // Halve a sub-step when more than this fraction of the contacts change status (stick/slide,
   // open/closed) in it; grow (×2) after `grow_after` easy sub-steps. In [0, 1].
   double max_status_change_fraction = 0.1;
+  // Status-change halvings stop at 2^−max_status_halvings of the step (a lattice where a whole
+  // family of contacts slides at once cannot be resolved by halving). In [0, max_halvings].
+  int max_status_halvings = 4;
   int grow_after = 2;            // (≥ 1)
   int easy_iterations = 6;       // a converged sub-step with at most this many iterations is easy
   bool line_search = true;       // backtracking on the merit ½|r|² (Armijo)
@@ -166,6 +169,7 @@ class QuasistaticSolver {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  friend StepResult Polish(const State& state, const QuasistaticOptions& options);
 };
 
 // Convenience wrappers over QuasistaticSolver.
@@ -174,7 +178,7 @@ PathResult FollowStressPath(const State& state, const Vec3& dsig_direction, doub
                             const std::vector<double>& amplitudes, const QuasistaticOptions& options);
 
 // Polishes `state` to options.tol at its own control (stress targets of the stress-controlled
-// components, the strain-controlled ones held fixed).
+// components, the strain-controlled ones held fixed); a failure is a status, not an exception.
 StepResult Polish(const State& state, const QuasistaticOptions& options);
 
 // The same step as an optimisation solved by Ipopt (small systems, a few hundred disks):

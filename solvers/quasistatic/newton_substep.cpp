@@ -1,0 +1,559 @@
+#include "solvers/quasistatic/newton_substep.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "src/model/contact_law.h"
+#include "src/model/contacts.h"
+#include "src/model/neighbors.h"
+
+namespace granprobe::quasistatic {
+
+namespace {
+
+using Key = std::tuple<int, int, int, int>;  // (i, j, k0, k1) with i ≤ j
+
+Key MakeKey(int i, int j, const Int2& k) {
+  if (i > j || (i == j && (k[0] < 0 || (k[0] == 0 && k[1] < 0)))) return {j, i, -k[0], -k[1]};
+  return {i, j, k[0], k[1]};
+}
+
+// The system of a sub-step: the shared residual over the current rattler set, plus the
+// contacts formed during the sub-step (kept across rebuilds when the rattler set changes).
+class Builder {
+ public:
+  Builder(const State& reference, const StepLoad& load, std::vector<bool> rattler)
+      : reference_(reference), load_(load), rattler_(std::move(rattler)) {}
+
+  std::unique_ptr<ResidualSystem> Build() const {
+    auto sys = std::make_unique<ResidualSystem>(reference_, load_, rattler_);
+    for (const ResidualContact& c : formed_)
+      if (!rattler_[c.i] && !rattler_[c.j]) sys->mutable_contacts().push_back(c);
+    return sys;
+  }
+  std::vector<bool>& rattler() { return rattler_; }
+  std::vector<ResidualContact>& formed() { return formed_; }
+
+ private:
+  const State& reference_;
+  StepLoad load_;
+  std::vector<bool> rattler_;
+  std::vector<ResidualContact> formed_;
+};
+
+// x of `from` transferred to the layout of `to` (same reference; new disks start affine).
+Eigen::VectorXd MapUnknowns(const ResidualSystem& from, const Eigen::VectorXd& x, const ResidualSystem& to) {
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(to.num_dofs());
+  const int n = to.reference().NumDisks();
+  Vec2 shift = Vec2::Zero();  // the new pinned disk must sit at u = 0: translate everything
+  if (to.pinned_disk() != from.pinned_disk()) shift = from.Displacement(x, to.pinned_disk());
+  for (int i = 0; i < n; ++i) {
+    if (to.rattler()[i]) continue;
+    const Vec2 u = from.rattler()[i] ? Vec2::Zero() : Vec2(from.Displacement(x, i) - shift);
+    for (int c = 0; c < 2; ++c)
+      if (to.DiskDof(i, c) >= 0) y[to.DiskDof(i, c)] = u[c];
+    if (to.DiskDof(i, 2) >= 0) y[to.DiskDof(i, 2)] = from.Rotation(x, i);
+  }
+  for (int a = 0; a < 3; ++a)
+    if (to.StrainDof(a) >= 0 && from.StrainDof(a) >= 0) y[to.StrainDof(a)] = x[from.StrainDof(a)];
+  return y;
+}
+
+struct Norms {
+  double max = 0;    // max residual / P (the equilibrium criterion of DESIGN §2)
+  double merit = 0;  // ½|W r|², stress rows weighted by 1/A
+};
+
+Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) {
+  Norms nm;
+  const Eigen::VectorXd& r = ev.residual;
+  const int n = sys.reference().NumDisks();
+  Vec2 pinned = Vec2::Zero();
+  double m = 0;
+  for (int i = 0; i < n; ++i) {
+    if (sys.rattler()[i]) continue;
+    const int dx = sys.DiskDof(i, 0), dy = sys.DiskDof(i, 1), dt = sys.DiskDof(i, 2);
+    if (dx >= 0) {
+      const Vec2 f(r[dx], r[dy]);
+      pinned += f;
+      m = std::max(m, f.norm());
+    }
+    m = std::max(m, std::abs(r[dt]));
+  }
+  m = std::max(m, pinned.norm());
+  for (int a = 0; a < 3; ++a)
+    if (sys.StrainDof(a) >= 0) m = std::max(m, std::abs(r[sys.StrainDof(a)]) / ev.area);
+  const int nd = sys.num_disk_dofs();
+  nm.merit = 0.5 * r.head(nd).squaredNorm();
+  for (int k = nd; k < sys.num_dofs(); ++k) nm.merit += 0.5 * std::pow(r[k] / ev.area, 2);
+  nm.max = m / pressure;
+  if (!std::isfinite(nm.merit)) nm.max = nm.merit = std::numeric_limits<double>::infinity();
+  return nm;
+}
+
+// Current unwrapped reduced positions of every disk (rattlers affine).
+std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorXd& x, Cell* cell) {
+  const State& ref = sys.reference();
+  const Mat2 def = Mat2::Identity() - FromVec3(sys.Strain(x));
+  *cell = Cell(def * ref.cell.h());
+  std::vector<Vec2> s(ref.NumDisks());
+  for (int i = 0; i < ref.NumDisks(); ++i) {
+    const Vec2 r = def * ref.Position(i) + (sys.rattler()[i] ? Vec2::Zero() : sys.Displacement(x, i));
+    s[i] = cell->ToReduced(r);
+  }
+  return s;
+}
+
+struct Overlaps {
+  std::vector<PairCandidate> pairs;  // overlapping pairs, k relative to the unwrapped positions
+};
+
+Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
+  Cell cell;
+  const std::vector<Vec2> s = CurrentReduced(sys, x, &cell);
+  std::vector<Vec2> wrapped(s.size());
+  std::vector<Int2> w(s.size());
+  for (size_t i = 0; i < s.size(); ++i) {
+    w[i] = Int2(static_cast<int>(std::floor(s[i][0])), static_cast<int>(std::floor(s[i][1])));
+    wrapped[i] = s[i] - w[i].cast<double>();
+  }
+  Overlaps o;
+  o.pairs = FindPairs(cell, wrapped, sys.reference().radius, 0.0);
+  for (PairCandidate& p : o.pairs) p.k = p.k - w[p.j] + w[p.i];
+  return o;
+}
+
+// Adds the overlapping pairs of non-rattlers that are not contacts of the system yet, with
+// δ = 0 at x. Returns the number added; `rejoin` receives rattlers touching ≥ min_contacts
+// non-rattlers.
+int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
+                      std::vector<int>* rejoin, int min_contacts) {
+  std::set<Key> existing;
+  for (const ResidualContact& c : sys.contacts()) existing.insert(MakeKey(c.i, c.j, c.k));
+  const Overlaps o = FindOverlaps(sys, x);
+  const auto& rattler = sys.rattler();
+  const State& ref = sys.reference();
+  std::map<int, int> rattler_touches;
+  int added = 0;
+  for (const PairCandidate& p : o.pairs) {
+    if (rattler[p.i] || rattler[p.j]) {
+      if (rattler[p.i] && !rattler[p.j]) ++rattler_touches[p.i];
+      if (rattler[p.j] && !rattler[p.i]) ++rattler_touches[p.j];
+      continue;
+    }
+    if (existing.count(MakeKey(p.i, p.j, p.k))) continue;
+    ResidualContact c = sys.MakeContact(p.i, p.j, p.k, 0.0);
+    c.branch0 = sys.Branch(x, c);
+    c.rot0 = ref.radius[p.i] * sys.Rotation(x, p.i) + ref.radius[p.j] * sys.Rotation(x, p.j);
+    builder.formed().push_back(c);
+    ++added;
+  }
+  for (const auto& [i, count] : rattler_touches)
+    if (count >= min_contacts) rejoin->push_back(i);
+  return added;
+}
+
+// Disks of the system left with fewer than min_contacts active contacts (peeled iteratively).
+std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, int min_contacts) {
+  const int n = sys.reference().NumDisks();
+  std::vector<int> count(n, 0);
+  std::vector<std::vector<int>> adj(n);
+  const auto& cs = sys.contacts();
+  for (size_t k = 0; k < cs.size(); ++k) {
+    if (!ev.contacts[k].active) continue;
+    ++count[cs[k].i], ++count[cs[k].j];
+    adj[cs[k].i].push_back(cs[k].j);
+    adj[cs[k].j].push_back(cs[k].i);
+  }
+  std::vector<bool> out = sys.rattler();
+  std::vector<int> removed, stack;
+  for (int i = 0; i < n; ++i)
+    if (!out[i] && count[i] < min_contacts) out[i] = true, stack.push_back(i), removed.push_back(i);
+  while (!stack.empty()) {
+    const int i = stack.back();
+    stack.pop_back();
+    for (int j : adj[i])
+      if (!out[j] && --count[j] < min_contacts) out[j] = true, stack.push_back(j), removed.push_back(j);
+  }
+  std::sort(removed.begin(), removed.end());
+  return removed;
+}
+
+// Disks owning the given dofs.
+std::vector<int> DisksOfColumns(const ResidualSystem& sys, const std::vector<int>& columns) {
+  std::vector<int> dof_disk(sys.num_dofs(), -1);
+  for (int i = 0; i < sys.reference().NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (sys.DiskDof(i, c) >= 0) dof_disk[sys.DiskDof(i, c)] = i;
+  std::set<int> disks;
+  for (int col : columns)
+    if (col >= 0 && col < sys.num_dofs() && dof_disk[col] >= 0) disks.insert(dof_disk[col]);
+  return {disks.begin(), disks.end()};
+}
+
+SparseMatrix Symmetric(const SparseMatrix& j) {
+  SparseMatrix s = 0.5 * (j + SparseMatrix(j.transpose()));
+  s.makeCompressed();
+  return s;
+}
+
+struct LinearOutcome {
+  bool ok = false;
+  FactorStatus status = FactorStatus::kFailure;
+  std::vector<int> bad_columns;  // where the tangent fails (diagnosis)
+  bool negative = false;         // negative pivots of the symmetric tangent
+  std::string message;
+};
+
+// Solves J·dx = rhs. Sticking: Cholesky of sym(J) with iterative refinement on J; sliding (or
+// a refinement that stalls): UMFPACK LU of J.
+LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rhs, bool sliding,
+                          const Eigen::VectorXd& rotation_reg, const QuasistaticOptions& o, LinearSolvers& ls,
+                          Eigen::VectorXd* dx) {
+  // With sliding contacts, rolling mechanisms (e.g. counter-rotating rows whose mutual
+  // contacts all slide) make the rotation block exactly singular: the moments do not depend
+  // on those rotations at first order. A tiny rotational stiffness (10⁻⁸ K_N R²) picks the
+  // minimal rotation; elsewhere its effect on the step is of relative order 10⁻⁸/(soft mode).
+  SparseMatrix j = j_exact;
+  if (sliding) {
+    SparseMatrix d(j.rows(), j.cols());
+    std::vector<Eigen::Triplet<double>> t;
+    for (int k = 0; k < rotation_reg.size(); ++k)
+      if (rotation_reg[k] != 0) t.emplace_back(k, k, rotation_reg[k]);
+    d.setFromTriplets(t.begin(), t.end());
+    j = j_exact + d;
+    j.makeCompressed();
+  }
+  LinearOutcome out;
+  const double rhs_norm = std::max(rhs.norm(), 1e-300);
+  const bool try_cholesky = o.linear_solver != LinearSolverType::kLu && !sliding;
+  if (try_cholesky) {
+    const SparseMatrix s = Symmetric(j);
+    const FactorInfo fi = ls.cholesky.Factorize(s);
+    ++ls.factorizations;
+    if (fi.status == FactorStatus::kNotPositiveDefinite) {
+      const Inertia in = ComputeInertia(s, 1e-12);
+      out.status = fi.status;
+      out.bad_columns = in.columns;
+      if (out.bad_columns.empty() && fi.column >= 0) out.bad_columns.push_back(fi.column);
+      out.negative = in.ok && in.negative > 0;
+      out.message = "sticking tangent not positive definite: " + in.message;
+      return out;
+    }
+    if (fi.ok()) {
+      Eigen::MatrixXd sol, corr;
+      if (ls.cholesky.Solve(rhs, &sol)) {
+        double last = 1e300;
+        for (int it = 0; it < 8; ++it) {
+          const Eigen::VectorXd res = rhs - j * sol.col(0);
+          const double rn = res.norm();
+          if (rn <= 1e-12 * rhs_norm) break;
+          if (rn > 0.5 * last) break;  // stalls: LU below
+          last = rn;
+          ls.cholesky.Solve(res, &corr);
+          sol += corr;
+        }
+        *dx = sol.col(0);
+        if ((rhs - j * *dx).norm() <= 1e-8 * rhs_norm) {
+          out.ok = true;
+          out.status = FactorStatus::kOk;
+          return out;
+        }
+      }
+    }
+  }
+  FactorInfo fi = ls.lu.Factorize(j);
+  ++ls.factorizations;
+  if (fi.status == FactorStatus::kSingular) {
+    // A rotation (or a disk) whose every contact slides is indeterminate at first order:
+    // regularise slightly and let the line search decide.
+    out.bad_columns.push_back(fi.column);
+    double dmax = 0;
+    for (int k = 0; k < j.outerSize(); ++k) dmax = std::max(dmax, std::abs(j.coeff(k, k)));
+    SparseMatrix id(j.rows(), j.cols());
+    id.setIdentity();
+    const SparseMatrix jr = j + (1e-8 * dmax) * id;
+    fi = ls.lu.Factorize(jr);
+    ++ls.factorizations;
+  }
+  if (!fi.ok()) {
+    out.status = fi.status;
+    out.message = "LU: " + fi.message;
+    if (fi.column >= 0) out.bad_columns.push_back(fi.column);
+    return out;
+  }
+  Eigen::MatrixXd sol;
+  if (!ls.lu.Solve(rhs, &sol) || !sol.allFinite()) {
+    out.status = FactorStatus::kFailure;
+    out.message = "LU solve failed";
+    return out;
+  }
+  *dx = sol.col(0);
+  out.ok = true;
+  out.status = FactorStatus::kOk;
+  return out;
+}
+
+}  // namespace
+
+void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
+  // A few passes: push each rattler away from what it overlaps (by the overlap, along n).
+  for (int pass = 0; pass < 20; ++pass) {
+    bool moved = false;
+    const std::vector<PairCandidate> pairs = FindPairs(st.cell, st.s, st.radius, 0.0);
+    std::vector<Vec2> push(st.NumDisks(), Vec2::Zero());
+    for (const PairCandidate& p : pairs) {
+      if (!rattler[p.i] && !rattler[p.j]) continue;
+      const Vec2 b = st.cell.h() * (st.s[p.j] - st.s[p.i] + p.k.cast<double>());
+      const double d = b.norm();
+      const double overlap = st.radius[p.i] + st.radius[p.j] - d;
+      if (overlap <= 0) continue;
+      const Vec2 n = d > 0 ? Vec2(b / d) : Vec2(1, 0);
+      const double gap = overlap * (1 + 1e-9) + 1e-15;
+      if (rattler[p.i] && rattler[p.j]) {
+        push[p.i] -= 0.5 * gap * n;
+        push[p.j] += 0.5 * gap * n;
+      } else if (rattler[p.i]) {
+        push[p.i] -= gap * n;
+      } else {
+        push[p.j] += gap * n;
+      }
+      moved = true;
+    }
+    if (!moved) break;
+    for (int i = 0; i < st.NumDisks(); ++i)
+      if (push[i] != Vec2::Zero()) st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(push[i]));
+  }
+  // Contacts of rattlers that no longer overlap are gone; the others re-evaluated.
+  std::vector<Contact> kept;
+  kept.reserve(st.contacts.size());
+  for (Contact c : st.contacts) {
+    if (rattler[c.i] || rattler[c.j]) {
+      // image shifts may have changed with the wrap: recompute the minimum image
+      const Vec2 ds = st.s[c.j] - st.s[c.i];
+      c.k = st.cell.MinimumImageShift(ds);
+      const ContactGeometry g = ComputeGeometry(st.Branch(c), st.radius[c.i], st.radius[c.j]);
+      if (g.overlap <= 0) continue;
+      c.fn = NormalForce(g.overlap, st.params.kn);
+      const TangentialResult tr = CoulombReturn(c.delta, c.fn, st.params.kt, st.params.mu);
+      c.delta = tr.delta;
+      c.ft = tr.ft;
+      c.sliding = tr.sliding;
+    }
+    kept.push_back(c);
+  }
+  st.contacts = std::move(kept);
+}
+
+int NegativePivots(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,
+                   const QuasistaticOptions& options) {
+  ResidualSystem sys(reference, load, rattler);
+  ResidualOptions ro;
+  ro.geometric = options.geometric;
+  Evaluation ev;
+  SparseMatrix j;
+  sys.Evaluate(Eigen::VectorXd::Zero(sys.num_dofs()), ro, &ev, &j);
+  const Inertia in = ComputeInertia(Symmetric(j), 1e-12);
+  return in.ok ? in.negative : 0;
+}
+
+SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
+                           const QuasistaticOptions& o, LinearSolvers& ls) {
+  SubstepResult res;
+  const double pressure = reference.params.pressure;
+  const int min_contacts = reference.params.mu > 0 ? 2 : 3;
+  ResidualOptions ro;
+  ro.geometric = o.geometric;
+  ro.tangential = TangentialLaw::kCoulomb;
+
+  Builder builder(reference, load, rattler_in);
+  std::unique_ptr<ResidualSystem> sys = builder.Build();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
+  std::vector<int> flips(reference.NumDisks(), 0);  // guards against remove/rejoin cycles
+  auto rebuild = [&](const std::vector<int>& remove, const std::vector<int>& join) {
+    for (int i : remove) builder.rattler()[i] = true, ++flips[i];
+    for (int i : join) builder.rattler()[i] = false, ++flips[i];
+    auto next = builder.Build();
+    x = MapUnknowns(*sys, x, *next);
+    sys = std::move(next);
+  };
+
+  Evaluation ev;
+  SparseMatrix jac;
+  int structural_changes = 0;
+  bool converged = false;
+  bool at_floor = false;  // the line search stalled at a residual below 2·tol (rounding floor)
+  for (int it = 0; it <= o.max_iterations; ++it) {
+    sys->Evaluate(x, ro, &ev, &jac);
+    Norms nm = Measure(*sys, ev, pressure);
+    res.history.push_back(nm.max);
+    if (o.verbosity >= 2)
+      std::fprintf(stderr, "    newton %d: residual %.3e, sliding %d, active %d\n", it, nm.max, ev.n_sliding,
+                   ev.n_active);
+    if (!std::isfinite(nm.max)) {
+      res.status = StepSummary::Status::kFailure;
+      res.message = "non-finite residual";
+      return res;
+    }
+    const double strain_norm = sys->Strain(x).norm();
+    res.max_strain = std::max(res.max_strain, strain_norm);
+    if (strain_norm > o.max_strain) {
+      res.status = StepSummary::Status::kLoadLimit;
+      res.message = "the cell strain runs away (|eps| = " + std::to_string(strain_norm) + " > max_strain)";
+      return res;
+    }
+    if (o.remove_rattlers) {
+      std::vector<int> peel = PeelRattlers(*sys, ev, min_contacts);
+      peel.erase(std::remove_if(peel.begin(), peel.end(), [&](int i) { return flips[i] >= 3; }), peel.end());
+      if (!peel.empty() && structural_changes < 50) {
+        ++structural_changes;
+        res.removed += static_cast<int>(peel.size());
+        rebuild(peel, {});
+        continue;
+      }
+    }
+    if (nm.max < o.tol || at_floor) {
+      at_floor = false;
+      std::vector<int> join;
+      const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
+      if (!o.remove_rattlers) join.clear();
+      join.erase(std::remove_if(join.begin(), join.end(), [&](int i) { return flips[i] >= 3; }), join.end());
+      if ((added > 0 || !join.empty()) && structural_changes < 50) {
+        ++structural_changes;
+        res.rejoined += static_cast<int>(join.size());
+        rebuild({}, join);
+        continue;
+      }
+      converged = true;
+      break;
+    }
+    if (it == o.max_iterations) break;
+
+    Eigen::VectorXd dx;
+    Eigen::VectorXd reg = Eigen::VectorXd::Zero(sys->num_dofs());
+    for (int i = 0; i < reference.NumDisks(); ++i)
+      if (sys->DiskDof(i, 2) >= 0)
+        reg[sys->DiskDof(i, 2)] = 1e-8 * reference.params.kn * reference.radius[i] * reference.radius[i];
+    LinearOutcome lo = SolveLinear(jac, -ev.residual, ev.n_sliding > 0, reg, o, ls, &dx);
+    ++res.linear_solves;
+    if (!lo.ok) {
+      const std::vector<int> disks = DisksOfColumns(*sys, lo.bad_columns);
+      const int limit = std::max(3, reference.NumDisks() / 100);
+      if (o.remove_rattlers && !disks.empty() && static_cast<int>(disks.size()) <= limit &&
+          structural_changes < 50) {
+        // A local mechanism: take those disks out (they rejoin if they get wedged again).
+        std::vector<int> remove;
+        for (int i : disks)
+          if (flips[i] < 3) remove.push_back(i);
+        if (!remove.empty()) {
+          ++structural_changes;
+          res.removed += static_cast<int>(remove.size());
+          rebuild(remove, {});
+          continue;
+        }
+      }
+      res.status = lo.negative || lo.status == FactorStatus::kSingular || lo.status == FactorStatus::kNotPositiveDefinite
+                       ? StepSummary::Status::kUnstable
+                       : StepSummary::Status::kFailure;
+      std::ostringstream os;
+      os << lo.message << " (" << disks.size() << " disks involved";
+      for (size_t k = 0; k < std::min<size_t>(10, disks.size()); ++k) os << (k ? " " : ": ") << disks[k];
+      os << ")";
+      res.message = os.str();
+      res.iterations = it;
+      return res;
+    }
+    // Backtracking on the merit ½|W r|² (the Newton direction is a descent direction for it).
+    double alpha = 1.0;
+    bool accepted = false;
+    Evaluation trial;
+    for (int ls_it = 0; ls_it < (o.line_search ? o.max_line_search : 1); ++ls_it) {
+      const Eigen::VectorXd xt = x + alpha * dx;
+      sys->Evaluate(xt, ro, &trial, nullptr);
+      const Norms nt = Measure(*sys, trial, pressure);
+      if (o.verbosity >= 3)
+        std::fprintf(stderr, "      alpha %.3g: residual %.3e merit %.3e (from %.3e), sliding %d, |dx| %.3e\n", alpha,
+                     nt.max, nt.merit, nm.merit, trial.n_sliding, dx.norm());
+      if (!o.line_search || nt.merit <= (1 - 2 * o.armijo * alpha) * nm.merit || nt.max < o.tol) {
+        x = xt;
+        accepted = true;
+        break;
+      }
+      alpha *= 0.5;
+    }
+    res.iterations = it + 1;
+    if (!accepted && nm.max < 2 * o.tol) {
+      at_floor = true;
+      continue;
+    }
+    if (!accepted) {
+      res.status = StepSummary::Status::kNoConvergence;
+      res.message = "line search failed at residual " + std::to_string(nm.max);
+      return res;
+    }
+  }
+  res.iterations = std::max(res.iterations, static_cast<int>(res.history.size()) - 1);
+  res.residual = res.history.back();
+  if (!converged) {
+    res.status = StepSummary::Status::kNoConvergence;
+    res.message = "no convergence in " + std::to_string(o.max_iterations) + " iterations (residual " +
+                  std::to_string(res.residual) + ")";
+    return res;
+  }
+
+  // Status changes of the reference contacts, and the slips of this sub-step.
+  const auto& cs = sys->contacts();
+  std::map<Key, const Contact*> ref_contacts;
+  for (const Contact& c : reference.contacts) ref_contacts[MakeKey(c.i, c.j, c.k)] = &c;
+  int changes = 0;
+  std::set<Key> seen;
+  for (size_t k = 0; k < cs.size(); ++k) {
+    const ResidualContact& c = cs[k];
+    const ContactEvaluation& ce = ev.contacts[k];
+    const Key key = MakeKey(c.i, c.j, c.k);
+    seen.insert(key);
+    const auto it = ref_contacts.find(key);
+    if (it == ref_contacts.end()) {
+      changes += ce.active;
+    } else {
+      const bool was_active = it->second->fn > 0;
+      if (was_active != ce.active || (ce.active && it->second->sliding != ce.sliding)) ++changes;
+    }
+    if (ce.active && ce.sliding) {
+      const Vec2 b = sys->Branch(x, c);
+      const ContactGeometry g = ComputeGeometry(b, reference.radius[c.i], reference.radius[c.j]);
+      const double rho = reference.radius[c.i] * sys->Rotation(x, c.i) + reference.radius[c.j] * sys->Rotation(x, c.j) - c.rot0;
+      const double trial = c.delta0 + (b - c.branch0).dot(g.t) - rho;
+      ContactSlip s;
+      s.i = c.i;
+      s.j = c.j;
+      s.k = c.k;
+      s.normal = g.n;
+      s.slip = trial - ce.delta;
+      res.slips.push_back(s);
+    }
+  }
+  res.status_changes = changes;
+  res.state = sys->ApplySolution(x, ro);
+  res.rattler = builder.rattler();
+  SeparateRattlers(res.state, res.rattler);
+  for (int a = 0; a < 3; ++a) {
+    if (load.stress_controlled[a]) {
+      res.state.control.mode[a] = ControlMode::kStress;
+      res.state.control.value[a] = load.stress_target[a];
+    } else {
+      res.state.control.mode[a] = ControlMode::kStrainRate;
+      res.state.control.value[a] = 0.0;
+    }
+  }
+  res.status = StepSummary::Status::kConverged;
+  return res;
+}
+
+}  // namespace granprobe::quasistatic

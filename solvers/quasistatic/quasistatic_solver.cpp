@@ -1,0 +1,318 @@
+#include "solvers/quasistatic/quasistatic_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include "solvers/quasistatic/newton_substep.h"
+#include "src/model/error.h"
+
+namespace granprobe {
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Adds sub-step slips to a cumulated list (contacts matched by (i, j) and normal direction:
+// image shifts change when positions are wrapped).
+void MergeSlips(std::vector<ContactSlip>& total, const std::vector<ContactSlip>& add) {
+  std::multimap<std::pair<int, int>, size_t> index;
+  for (size_t k = 0; k < total.size(); ++k) index.emplace(std::make_pair(total[k].i, total[k].j), k);
+  for (const ContactSlip& s : add) {
+    bool found = false;
+    auto [lo, hi] = index.equal_range({s.i, s.j});
+    for (auto it = lo; it != hi; ++it) {
+      ContactSlip& t = total[it->second];
+      if (t.normal.dot(s.normal) > 0.9) {
+        t.slip += s.slip;
+        t.normal = s.normal;
+        found = true;
+        break;
+      }
+    }
+    if (!found) {
+      index.emplace(std::make_pair(s.i, s.j), total.size());
+      total.push_back(s);
+    }
+  }
+}
+
+// Force-carrying contacts of `a` without a counterpart in `b` (same pair, normal within ~25°).
+int Unmatched(const State& a, const State& b) {
+  std::multimap<std::pair<int, int>, Vec2> normals;
+  for (const Contact& c : b.contacts)
+    if (c.fn > 0) normals.emplace(std::make_pair(c.i, c.j), b.Branch(c).normalized());
+  int count = 0;
+  for (const Contact& c : a.contacts) {
+    if (c.fn <= 0) continue;
+    const Vec2 n = a.Branch(c).normalized();
+    bool found = false;
+    auto [lo, hi] = normals.equal_range({c.i, c.j});
+    for (auto it = lo; it != hi && !found; ++it) found = it->second.dot(n) > 0.9;
+    count += !found;
+  }
+  return count;
+}
+
+void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_point t0) {
+  StepSummary& s = r.summary;
+  if (s.ok()) {
+    const State& st = r.state;
+    r.strain = StrainVec3(st.cell, start.cell);
+    r.stress = StressVec3(st);
+    s.residuals = ComputeResiduals(st, FindRattlers(st));
+    s.n_sliding = 0;
+    for (const Contact& c : st.contacts) s.n_sliding += c.fn > 0 && c.sliding;
+    s.n_opened = Unmatched(start, st);
+    s.n_created = Unmatched(st, start);
+    s.n_slid = static_cast<int>(r.slips.size());
+  }
+  s.seconds = Seconds(t0);
+}
+
+}  // namespace
+
+struct QuasistaticSolver::Impl {
+  QuasistaticOptions options;
+  State input;                  // the (polished) input state
+  std::vector<bool> rattler;    // its rattlers
+  Vec3 stress0 = Vec3::Zero();
+  std::vector<std::string> warnings;
+  quasistatic::LinearSolvers solvers;
+
+  // A step from `start` (rattlers `rattler0`) under `control`, adaptively sub-stepped.
+  StepResult Step(const State& start, const std::vector<bool>& rattler0, const StepControl& control,
+                  std::vector<bool>* rattler_out);
+};
+
+StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<bool>& rattler0,
+                                         const StepControl& control, std::vector<bool>* rattler_out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const QuasistaticOptions& o = options;
+  control.Validate();
+  StepResult r;
+  StepSummary& s = r.summary;
+  const Vec3 sigma_in = StressVec3(start);
+  const int factorizations0 = solvers.factorizations;
+  const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses();
+  State cur = start;
+  std::vector<bool> rattler = rattler0;
+  double t = 0, dt = 1.0 / o.initial_substeps;
+  const double min_dt = std::ldexp(1.0, -o.max_halvings);
+  const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
+  int easy = 0;
+  QuasistaticOptions inner = o;
+  inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
+  while (t < 1.0) {
+    dt = std::min(dt, 1.0 - t);
+    const double t1 = (1.0 - t - dt) < 1e-14 ? 1.0 : t + dt;
+    StepLoad load;
+    load.stress_controlled = control.stress_controlled;
+    for (int a = 0; a < 3; ++a) {
+      if (control.stress_controlled[a])
+        load.stress_target[a] = t1 == 1.0 ? control.stress_target[a]
+                                          : sigma_in[a] + t1 * (control.stress_target[a] - sigma_in[a]);
+      else
+        load.strain[a] = (t1 - t) * control.strain[a];
+    }
+    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers);
+    s.iterations += sub.iterations;
+    s.linear_solves += sub.linear_solves;
+    s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
+    const int n_contacts = std::max<int>(1, static_cast<int>(cur.contacts.size()));
+    const bool many_changes = sub.status_changes > 2 &&
+                              sub.status_changes > o.max_status_change_fraction * n_contacts && dt > min_status_dt;
+    if (o.verbosity >= 1)
+      std::fprintf(stderr, "  sub-step [%.6g, %.6g]: %s, %d iterations, %d status changes%s\n", t, t1,
+                   ToString(sub.status), sub.iterations, sub.status_changes, many_changes ? " (halved)" : "");
+    if (sub.status == StepSummary::Status::kConverged && !many_changes) {
+      cur = std::move(sub.state);
+      rattler = std::move(sub.rattler);
+      t = t1;
+      ++s.n_substeps;
+      s.n_rattlers_removed += sub.removed;
+      s.n_rattlers_rejoined += sub.rejoined;
+      MergeSlips(r.slips, sub.slips);
+      if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
+    } else {
+      easy = 0;
+      ++s.n_rejected_substeps;
+      if (dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure) {
+        s.status = sub.status;
+        if (sub.status == StepSummary::Status::kNoConvergence &&
+            quasistatic::NegativePivots(cur, rattler, load, o) > 0)
+          s.status = StepSummary::Status::kUnstable;
+        std::ostringstream os;
+        os << "at load fraction " << t << " (sub-step " << dt << "): " << sub.message;
+        if (s.status == StepSummary::Status::kUnstable) os << "; the tangent is indefinite (no nearby equilibrium)";
+        s.message = os.str();
+        break;
+      }
+      dt *= 0.5;
+    }
+    if (s.n_substeps + s.n_rejected_substeps >= o.max_substeps && t < 1.0) {
+      s.status = StepSummary::Status::kNoConvergence;
+      s.message = "sub-step budget exhausted at load fraction " + std::to_string(t);
+      break;
+    }
+  }
+  if (t >= 1.0) {
+    s.status = StepSummary::Status::kConverged;
+    r.state = std::move(cur);
+    if (rattler_out) *rattler_out = rattler;
+  }
+  s.factorizations = solvers.factorizations - factorizations0;
+  s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() - analyses0;
+  Finish(start, r, t0);
+  if (s.ok() && !s.residuals.Below(o.tol)) {
+    s.status = StepSummary::Status::kNoConvergence;
+    s.message = "the state-wide equilibrium check failed: " + std::to_string(s.residuals.Max());
+  }
+  return r;
+}
+
+QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  options.Validate();
+  state.Validate();
+  state.params.Validate();
+  Impl& m = *impl_;
+  m.options = options;
+  m.input = state;
+  m.rattler = FindRattlers(state);
+  const Residuals res = ComputeResiduals(state, m.rattler);
+  if (!res.Below(options.tol)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "input state not in equilibrium to tol = %.3g (max|F| %.3g, max|M| %.3g, stress error %.3g)",
+                  options.tol, res.max_force, res.max_moment, res.max_stress_error);
+    Require(options.input_policy == InputPolicy::kPolish && res.Max() <= options.max_input_residual,
+            std::string("quasistatic: ") + buf +
+                (options.input_policy == InputPolicy::kPolish ? "; beyond max_input_residual, refused" : "; refused"));
+    StepControl c;
+    for (int a = 0; a < 3; ++a) {
+      c.stress_controlled[a] = state.control.IsStressControlled(a);
+      c.stress_target[a] = c.stress_controlled[a] ? state.control.value[a] : 0.0;
+    }
+    std::vector<bool> r;
+    StepResult p = m.Step(state, m.rattler, c, &r);
+    Require(p.summary.ok(), std::string("quasistatic: ") + buf + "; polishing failed: " + p.summary.BriefReport());
+    m.warnings.push_back(std::string(buf) + "; polished first (" + p.summary.BriefReport() + ")");
+    m.input = std::move(p.state);
+    m.rattler = FindRattlers(m.input);
+  }
+  m.stress0 = StressVec3(m.input);
+}
+
+QuasistaticSolver::~QuasistaticSolver() = default;
+
+const State& QuasistaticSolver::state() const { return impl_->input; }
+Vec3 QuasistaticSolver::stress() const { return impl_->stress0; }
+const std::vector<std::string>& QuasistaticSolver::warnings() const { return impl_->warnings; }
+
+StepResult QuasistaticSolver::SolveStep(const StepControl& control) {
+  StepResult r = impl_->Step(impl_->input, impl_->rattler, control, nullptr);
+  r.summary.warnings.insert(r.summary.warnings.begin(), impl_->warnings.begin(), impl_->warnings.end());
+  return r;
+}
+
+PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double base, const std::vector<double>& amplitudes) {
+  Require(direction.allFinite() && direction.norm() > 0, "FollowStressPath: the direction must be finite and non-zero");
+  Require(std::isfinite(base) && base > 0, "FollowStressPath: base = " + std::to_string(base) + ": must be > 0");
+  Require(!amplitudes.empty(), "FollowStressPath: no amplitudes");
+  for (size_t k = 0; k < amplitudes.size(); ++k)
+    Require(std::isfinite(amplitudes[k]) && amplitudes[k] > 0 && (k == 0 || amplitudes[k] > amplitudes[k - 1]),
+            "FollowStressPath: amplitudes must be finite, > 0 and increasing");
+  const auto t0 = std::chrono::steady_clock::now();
+  Impl& m = *impl_;
+  const Vec3 unit = direction / direction.norm();
+  PathResult out;
+  StepSummary& total = out.summary;
+  total.warnings = m.warnings;
+  total.status = StepSummary::Status::kConverged;
+  State cur = m.input;
+  std::vector<bool> rattler = m.rattler;
+  std::vector<ContactSlip> slips;
+  for (double amp : amplitudes) {
+    const Vec3 dsig = amp * base * unit;
+    std::vector<bool> next_rattler;
+    StepResult seg = m.Step(cur, rattler, StressStep(m.stress0 + dsig), &next_rattler);
+    const StepSummary& s = seg.summary;
+    total.iterations += s.iterations;
+    total.linear_solves += s.linear_solves;
+    total.factorizations += s.factorizations;
+    total.symbolic_analyses += s.symbolic_analyses;
+    total.residual_history.insert(total.residual_history.end(), s.residual_history.begin(), s.residual_history.end());
+    total.n_substeps += s.n_substeps;
+    total.n_rejected_substeps += s.n_rejected_substeps;
+    total.n_rattlers_removed += s.n_rattlers_removed;
+    total.n_rattlers_rejoined += s.n_rattlers_rejoined;
+    if (!s.ok()) {
+      total.status = s.status;
+      total.message = "amplitude " + std::to_string(amp) + ": " + s.message;
+      break;
+    }
+    MergeSlips(slips, seg.slips);
+    PathRecord rec;
+    rec.amplitude = amp;
+    rec.dsig = dsig;
+    rec.deps = StrainVec3(seg.state.cell, m.input.cell);
+    rec.summary = s;
+    rec.summary.n_opened = Unmatched(m.input, seg.state);
+    rec.summary.n_created = Unmatched(seg.state, m.input);
+    rec.summary.n_slid = static_cast<int>(slips.size());
+    rec.slips = slips;
+    total.residuals = s.residuals;
+    total.n_sliding = s.n_sliding;
+    total.n_opened = rec.summary.n_opened;
+    total.n_created = rec.summary.n_created;
+    total.n_slid = rec.summary.n_slid;
+    cur = std::move(seg.state);
+    rattler = std::move(next_rattler);
+    if (m.options.keep_states) rec.state = cur;
+    out.records.push_back(std::move(rec));
+  }
+  total.seconds = Seconds(t0);
+  return out;
+}
+
+StepResult SolveStep(const State& state, const StepControl& control, const QuasistaticOptions& options) {
+  QuasistaticSolver solver(state, options);
+  return solver.SolveStep(control);
+}
+
+PathResult FollowStressPath(const State& state, const Vec3& direction, double base,
+                            const std::vector<double>& amplitudes, const QuasistaticOptions& options) {
+  QuasistaticSolver solver(state, options);
+  return solver.FollowStressPath(direction, base, amplitudes);
+}
+
+StepResult Polish(const State& state, const QuasistaticOptions& options) {
+  options.Validate();
+  state.Validate();
+  state.params.Validate();
+  QuasistaticSolver::Impl m;
+  m.options = options;
+  StepControl c;
+  for (int a = 0; a < 3; ++a) {
+    c.stress_controlled[a] = state.control.IsStressControlled(a);
+    c.stress_target[a] = c.stress_controlled[a] ? state.control.value[a] : 0.0;
+  }
+  const std::vector<bool> rattler = FindRattlers(state);
+  const Residuals res = ComputeResiduals(state, rattler);
+  if (res.Below(options.tol)) {
+    StepResult r;
+    r.state = state;
+    r.summary.status = StepSummary::Status::kConverged;
+    r.summary.message = "already in equilibrium";
+    Finish(state, r, std::chrono::steady_clock::now());
+    return r;
+  }
+  return m.Step(state, rattler, c, nullptr);
+}
+
+}  // namespace granprobe

@@ -1,0 +1,267 @@
+// The quasistatic Newton solver (issue 5): analytic lattices (elastic shear, sliding beyond
+// μP, the slip of a contact driven past the Coulomb limit), sub-step refinement, neutral and
+// unloading probes on a disordered packing, bad input.
+#include "solvers/quasistatic/quasistatic_solver.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "solvers/minimize/minimize_enthalpy.h"
+#include "src/analysis/moduli.h"
+#include "src/model/contacts.h"
+#include "src/model/error.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+Parameters Params(double kn, double mu) {
+  Parameters p;
+  p.kn = p.kt = kn;
+  p.mu = mu;
+  return p;
+}
+
+// Hexagonal lattice of equal disks (d = 1) with K_T = K_N, friction on, δ = 0, control =
+// its own (isotropic) stress: an exact equilibrium.
+State Lattice(double kn, double overlap, int nx = 6, int ny = 6) {
+  State st = testing::HexagonalLattice(nx, ny, 0.5, overlap, Params(kn, 0.3));
+  EvaluateContacts(st);
+  const Vec3 s = StressVec3(st);
+  st.control = st.control.WithStress({s[0], s[1], s[2]});
+  return st;
+}
+
+// A frictionless packing by enthalpy minimization (κ = 10³), then μ = 0.3 with δ = 0.
+const State& Packing() {
+  static const std::unique_ptr<State> st = [] {
+    auto s = std::make_unique<State>(testing::RandomGas(250, 0.4, 7, Params(1e3, 0.0)));
+    EnthalpyMinimizationOptions o;
+    o.tol = 1e-11;
+    const EnthalpyMinimizationSummary sum = MinimizeEnthalpy(*s, o);
+    std::printf("  packing: %s\n", sum.BriefReport().c_str());
+    s->params.mu = 0.3;
+    for (Contact& c : s->contacts) c.delta = 0.0;
+    EvaluateContacts(*s);
+    return s;
+  }();
+  return *st;
+}
+
+// tol = 10⁻¹⁰ on the κ = 10³ packing; 10⁻⁹ (the default) on the κ = 10⁵ lattices, whose
+// rounding floor K_N·ε_machine·d·(contacts) is ~10⁻¹⁰.
+QuasistaticOptions Options(double tol = 1e-10) {
+  QuasistaticOptions o;
+  o.tol = tol;
+  if (const char* v = std::getenv("GRANPROBE_QS_VERBOSITY")) o.verbosity = std::atoi(v);
+  return o;
+}
+
+// Below μP the hexagonal lattice responds elastically to a shear stress τ: no sliding and
+// δε3 = δσ3/(2·C33), C33 = (√3/4)(K_N + K_T) (DESIGN §3; prestress terms O(P/K_N)).
+TEST(QuasistaticLattice, ElasticShearBelowMuP) {
+  const double kn = 1e5;
+  const State st = Lattice(kn, 1e-5);
+  const double p = StressVec3(st)[0];
+  const double tau = 0.5 * st.params.mu * p;
+  const Vec3 target = StressVec3(st) + Vec3(0, 0, std::sqrt(2.0) * tau);
+  const StepResult r = SolveStep(st, StressStep(target), Options(1e-9));
+  std::printf("%s\n", r.summary.BriefReport().c_str());
+  ASSERT_TRUE(r.summary.ok()) << r.summary.FullReport();
+  const double c33 = std::sqrt(3.0) / 4 * 2 * kn;
+  const ModuliSummary m = ComputeModuli(st, ModuliOptions{});
+  const double expected = std::sqrt(2.0) * tau / (2 * c33);
+  const double expected_exact = std::sqrt(2.0) * tau / (2 * m.c33 * kn);
+  std::printf("deps3 = %.10g, analytic %.10g, from the moduli %.10g\n", r.strain[2], expected, expected_exact);
+  EXPECT_EQ(r.summary.n_sliding, 0);
+  EXPECT_NEAR(r.strain[2] / expected, 1.0, 1e-3);
+  EXPECT_NEAR(r.strain[2] / expected_exact, 1.0, 1e-4);
+  EXPECT_NEAR(r.strain[0], 0.0, 1e-3 * std::abs(expected));
+  EXPECT_LT(r.summary.residuals.Max(), 1e-9);
+}
+
+// Beyond μP the contacts along the shear direction (n ∥ e1) slide (|F_T| = μF_N0 exactly at
+// τ = μP); the moment balance then fixes the tangential forces of the other two families and
+// the shear stiffness drops to half: ε12 = μP/(√3K_N) + (τ − μP)/((√3/2)K_N), so the
+// irreversible part is (τ − μP)/(√3 K_N). Valid until the family whose normal force drops
+// reaches |F_T| = μF_N, at τ ≈ 0.44P.
+TEST(QuasistaticLattice, SlidingBeyondMuPHalvesTheShearStiffness) {
+  const double kn = 1e5;
+  const State st = Lattice(kn, 1e-5);
+  const double p = StressVec3(st)[0], mu = st.params.mu;
+  for (double tau : {0.33 * p, 0.4 * p}) {
+    const Vec3 target = StressVec3(st) + Vec3(0, 0, std::sqrt(2.0) * tau);
+    const StepResult r = SolveStep(st, StressStep(target), Options(1e-9));
+    std::printf("tau = %.3f P: %s\n", tau / p, r.summary.BriefReport().c_str());
+    ASSERT_TRUE(r.summary.ok()) << r.summary.FullReport();
+    const double eps12 = mu * p / (std::sqrt(3.0) * kn) + (tau - mu * p) / (std::sqrt(3.0) / 2 * kn);
+    const double plastic = (tau - mu * p) / (std::sqrt(3.0) * kn);
+    const double elastic = tau / (std::sqrt(3.0) * kn);
+    const double measured = r.strain[2] / std::sqrt(2.0);
+    std::printf("  eps12 = %.8g, analytic %.8g; irreversible %.8g, analytic %.8g\n", measured, eps12,
+                measured - elastic, plastic);
+    EXPECT_NEAR(measured / eps12, 1.0, 2e-3);
+    EXPECT_NEAR((measured - elastic) / plastic, 1.0, 2e-2);
+    // One contact family in three slides: N·3 contacts, N sliding.
+    EXPECT_EQ(r.summary.n_sliding, st.NumDisks());
+    for (const Contact& c : r.state.contacts) {
+      const Vec2 n = r.state.Branch(c).normalized();
+      if (std::abs(n.x()) > 0.99) {
+        EXPECT_TRUE(c.sliding);
+        EXPECT_NEAR(std::abs(c.ft), mu * c.fn, 1e-12 * c.fn);
+      } else {
+        EXPECT_FALSE(c.sliding);
+      }
+    }
+  }
+}
+
+// A contact driven past the Coulomb limit (every horizontal contact of the lattice sees the
+// same kinematics): cell strain-controlled in pure shear ε12 = e. The relative tangential
+// displacement is a·e; past a·e = μF_N/K_T the contact slides, the moment balance keeps the
+// two sticking families at F_T = μF_N/2, and the analytic slip is 1.5·(a·e − μF_N/K_T) — until
+// the family whose normal force drops by (√3/2)K_N·a·e slides as well (a·e ≈ 1.92 μF_N/K_T).
+TEST(QuasistaticLattice, SingleContactPastTheCoulombLimitSlipsAnalytically) {
+  const double kn = 1e5;
+  const State st = Lattice(kn, 1e-5);
+  const double mu = st.params.mu;
+  const double fn = st.contacts[0].fn;
+  const double a = st.Branch(st.contacts[0]).norm();
+  const double onset = mu * fn / (st.params.kt * a);
+  for (double factor : {0.5, 1.5, 1.8}) {
+    const double e = factor * onset;
+    const StepResult r =
+        SolveStep(st, MixedStep({false, false, false}, Vec3::Zero(), Vec3(0, 0, std::sqrt(2.0) * e)), Options(1e-9));
+    ASSERT_TRUE(r.summary.ok()) << r.summary.FullReport();
+    const double expected = factor > 1 ? 1.5 * (a * e - mu * fn / st.params.kt) : 0.0;
+    // Individual slips are indeterminate: once the horizontal contacts slide, rows can
+    // counter-rotate (θ_n = θ̄ + (−1)ⁿc) at no cost, shifting slip between alternate rows; the
+    // mean over the rows is fixed by the moment balance.
+    int horizontal = 0;
+    double mean = 0;
+    for (const ContactSlip& s : r.slips) {
+      if (std::abs(s.normal.x()) < 0.99) continue;
+      ++horizontal;
+      mean += std::abs(s.slip);
+    }
+    if (horizontal) mean /= horizontal;
+    std::printf("e = %.2f onset: %d horizontal contacts slid, mean slip %.8g (analytic %.8g)\n", factor, horizontal,
+                mean, expected);
+    EXPECT_NEAR(mean, expected, 1e-3 * expected + 1e-15);
+    EXPECT_EQ(horizontal, factor > 1 ? st.NumDisks() : 0);
+    EXPECT_EQ(static_cast<int>(r.slips.size()), horizontal);
+  }
+}
+
+// ---------------------------------------------------------------- disordered packing
+
+TEST(QuasistaticPacking, InputIsEquilibriumOfTheFrictionalModel) {
+  const State& st = Packing();
+  const Residuals res = ComputeResiduals(st, FindRattlers(st));
+  std::printf("input residual %.3g\n", res.Max());
+  ASSERT_LT(res.Max(), 1e-10);
+}
+
+// A neutral probe δσ⃗ ∝ σ⃗₀ on a state with δ = 0 everywhere: a proportional, isotropic load
+// of a frictionless equilibrium: no contact slides.
+TEST(QuasistaticPacking, NeutralProbeProducesNoSliding) {
+  const State& st = Packing();
+  const Vec3 s0 = StressVec3(st);
+  const PathResult r = FollowStressPath(st, s0, 2.828e-3, {1, 2, 3, 4}, Options());
+  std::printf("%s\n", r.summary.BriefReport().c_str());
+  ASSERT_TRUE(r.ok()) << r.summary.FullReport();
+  ASSERT_EQ(r.records.size(), 4u);
+  for (const PathRecord& rec : r.records) {
+    std::printf("  k = %g: deps = (%.4g %.4g %.4g), sliding %d, slid %d\n", rec.amplitude, rec.deps[0], rec.deps[1],
+                rec.deps[2], rec.summary.n_sliding, rec.summary.n_slid);
+    EXPECT_EQ(rec.summary.n_sliding, 0);
+    EXPECT_EQ(rec.summary.n_slid, 0);
+    EXPECT_LT(rec.summary.residuals.Max(), 1e-10);
+  }
+}
+
+// Sub-step refinement does not change the result beyond tolerance (deviatoric probe, with
+// sliding contacts).
+TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
+  const State& st = Packing();
+  const Vec3 target = StressVec3(st) + Vec3(-0.01, 0.01, 0.0);
+  QuasistaticOptions coarse = Options(), fine = Options();
+  fine.initial_substeps = 16;
+  fine.grow_after = 1000;  // stay at 1/16
+  const StepResult a = SolveStep(st, StressStep(target), coarse);
+  const StepResult b = SolveStep(st, StressStep(target), fine);
+  std::printf("coarse: %s\nfine:   %s\n", a.summary.BriefReport().c_str(), b.summary.BriefReport().c_str());
+  ASSERT_TRUE(a.summary.ok() && b.summary.ok());
+  std::printf("deps coarse (%.8g %.8g %.8g), fine (%.8g %.8g %.8g)\n", a.strain[0], a.strain[1], a.strain[2],
+              b.strain[0], b.strain[1], b.strain[2]);
+  EXPECT_GT(a.summary.n_sliding, 0);
+  EXPECT_GE(b.summary.n_substeps, 16);
+  EXPECT_LT((a.strain - b.strain).norm(), 1e-3 * a.strain.norm());
+}
+
+// Unloading part of the network (σ11 decreased): weak contacts open within the first
+// amplitudes; the solver converges through it and reports the counts.
+TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
+  const State& st = Packing();
+  const PathResult r = FollowStressPath(st, Vec3(-1, 0, 0), 2.828e-3, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, Options());
+  std::printf("%s\n", r.summary.BriefReport().c_str());
+  ASSERT_TRUE(r.ok()) << r.summary.FullReport();
+  int opened = 0;
+  for (const PathRecord& rec : r.records) {
+    std::printf("  k = %g: deps = (%.4g %.4g %.4g), sliding %d, opened %d, created %d, rattlers removed %d\n",
+                rec.amplitude, rec.deps[0], rec.deps[1], rec.deps[2], rec.summary.n_sliding, rec.summary.n_opened,
+                rec.summary.n_created, rec.summary.n_rattlers_removed);
+    EXPECT_LT(rec.summary.residuals.Max(), 1e-10);
+    opened = std::max(opened, rec.summary.n_opened);
+    EXPECT_GT(rec.deps[0], 0.0 * rec.deps[0] - 1.0);  // finite
+  }
+  EXPECT_GT(opened, 0);
+  // σ11 decreased: the sample extends along 1 (compressive-positive strain decreases).
+  EXPECT_LT(r.records.back().deps[0], 0.0);
+}
+
+TEST(QuasistaticPacking, NonEquilibratedInputIsRefusedOrPolished) {
+  State st = Packing();
+  // Disturb: move one backbone disk by 10⁻⁴ d.
+  const std::vector<bool> rat = FindRattlers(st);
+  int i = 0;
+  while (rat[i]) ++i;
+  st.s[i] += st.cell.ToReduced(Vec2(3e-6, 0));
+  EvaluateContacts(st);
+  const double res = ComputeResiduals(st, FindRattlers(st)).Max();
+  std::printf("disturbed residual %.3g\n", res);
+  ASSERT_GT(res, 1e-6);
+  QuasistaticOptions refuse = Options();
+  refuse.input_policy = InputPolicy::kRefuse;
+  EXPECT_THROW(QuasistaticSolver(st, refuse), InputError);
+  QuasistaticOptions tight = Options();
+  tight.max_input_residual = 1e-8;
+  EXPECT_THROW(QuasistaticSolver(st, tight), InputError);
+  QuasistaticSolver polished(st, Options());
+  ASSERT_EQ(polished.warnings().size(), 1u);
+  std::printf("warning: %s\n", polished.warnings()[0].c_str());
+  EXPECT_LT(ComputeResiduals(polished.state(), FindRattlers(polished.state())).Max(), 1e-10);
+}
+
+TEST(Quasistatic, BadOptionsAndDirections) {
+  QuasistaticOptions o;
+  o.tol = -1;
+  EXPECT_THROW(o.Validate(), InputError);
+  o = QuasistaticOptions{};
+  o.armijo = 0.7;
+  EXPECT_THROW(o.Validate(), InputError);
+  const State st = Lattice(1e4, 1e-4, 4, 4);
+  QuasistaticSolver solver(st, Options());
+  EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);
+  EXPECT_THROW(solver.FollowStressPath(Vec3(NAN, 0, 0), 1e-3, {1}), InputError);
+  EXPECT_THROW(solver.FollowStressPath(Vec3(1, 0, 0), -1, {1}), InputError);
+  EXPECT_THROW(solver.FollowStressPath(Vec3(1, 0, 0), 1e-3, {2, 1}), InputError);
+  EXPECT_THROW(solver.SolveStep(StressStep(Vec3(INFINITY, 0, 0))), InputError);
+}
+
+}  // namespace
+}  // namespace granprobe
