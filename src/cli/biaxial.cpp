@@ -11,6 +11,7 @@
 #include "src/io/atomic_file.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
+#include "src/protocols/quasistatic_engine.h"
 #include "src/protocols/biaxial.h"
 
 namespace granprobe::cli {
@@ -53,7 +54,10 @@ void WriteCurve(const std::filesystem::path& path, const std::vector<std::vector
 void RunBiaxialCommand(BiaxialArgs& a) {
   a.options.stops = ParseList(a.stops, "--stops");
   a.options.Validate();
-  auto engine = MakeEngine(a.engine);
+  // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
+  std::unique_ptr<Engine> engine = a.engine.engine == "quasistatic"
+                                       ? std::unique_ptr<Engine>(std::make_unique<QuasistaticEngine>())
+                                       : MakeEngine(a.engine);
   const bool resume = !a.engine.resume.empty();
   State st = ReadState(resume ? a.engine.resume : a.input);
   const std::filesystem::path dir(a.output);

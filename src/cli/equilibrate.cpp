@@ -8,6 +8,7 @@
 #include "src/cli/dem_run.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
+#include "src/protocols/quasistatic_engine.h"
 #include "src/protocols/equilibrate.h"
 
 namespace granprobe::cli {
@@ -26,7 +27,10 @@ struct EquilibrateArgs {
 void RunEquilibrate(EquilibrateArgs& a) {
   if (!a.stress.empty()) a.options.stress = ParseTriple(a.stress, "--stress");
   a.options.Validate();
-  auto engine = MakeEngine(a.engine);
+  // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
+  std::unique_ptr<Engine> engine = a.engine.engine == "quasistatic"
+                                       ? std::unique_ptr<Engine>(std::make_unique<QuasistaticEngine>())
+                                       : MakeEngine(a.engine);
   const bool resume = !a.engine.resume.empty();
   State st = ReadState(resume ? a.engine.resume : a.input);
   const std::string ckpt = a.engine.checkpoint.empty() ? a.output + ".checkpoint.h5" : a.engine.checkpoint;

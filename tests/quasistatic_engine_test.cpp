@@ -1,0 +1,84 @@
+// The quasistatic engine behind the protocols and the CLI (issue 5): `equilibrate --engine
+// quasistatic` polishes a DEM state to 10⁻⁹, `biaxial --engine quasistatic` reaches its stops.
+#include "src/protocols/quasistatic_engine.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "src/io/state_file.h"
+#include "src/model/error.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+using testing::RunCli;
+
+// A DEM-assembled state (equilibrium only to the DEM tolerance 10⁻⁴).
+const std::string& DemState() {
+  static const std::string path = [] {
+    const std::string dir = testing::TempDir("qs_engine");
+    const std::string p = dir + "/iso.h5";
+    const auto r = RunCli("assemble -o " + p + " --n 150 --kappa 1e3 --seed 4 --quiet");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return p;
+  }();
+  return path;
+}
+
+double InfoResidual(const std::string& path) {
+  const auto r = RunCli("info " + path + " --json");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  return std::max(j["max_force_residual"].get<double>(), j["max_moment_residual"].get<double>());
+}
+
+TEST(QuasistaticEngine, EquilibratePolishesADemStateTo1e9) {
+  const std::string in = DemState();
+  const double before = InfoResidual(in);
+  const std::string out = std::filesystem::path(in).parent_path() / "eq.h5";
+  const auto r = RunCli("equilibrate " + in + " -o " + out + " --engine quasistatic --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double after = InfoResidual(out);
+  std::printf("residual: DEM %.3g -> quasistatic %.3g\n", before, after);
+  EXPECT_GT(before, 1e-8);
+  EXPECT_LT(after, 1e-9);
+  const State st = ReadState(out);
+  const Vec3 s = StressVec3(st);
+  EXPECT_NEAR(s[0], 1.0, 1e-9);
+  EXPECT_NEAR(s[1], 1.0, 1e-9);
+}
+
+TEST(QuasistaticEngine, BiaxialReachesItsStopsInEquilibrium) {
+  const std::string dir = std::filesystem::path(DemState()).parent_path() / "biaxial";
+  const auto r = RunCli("biaxial " + DemState() + " -o " + dir + " --engine quasistatic --stops 1.2,1.3 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* name : {"q1.20.h5", "q1.30.h5"}) {
+    const State st = ReadState(dir + "/" + name);
+    const Vec3 s = StressVec3(st);
+    const Residuals res = ComputeResiduals(st, FindRattlers(st));
+    std::printf("%s: sigma = (%.12f %.12f %.3g), residual %.3g\n", name, s[0], s[1], s[2], res.Max());
+    EXPECT_LT(res.Max(), 1e-9);
+    EXPECT_NEAR(s[0], 1.0, 1e-9);
+    EXPECT_NEAR(s[2], 0.0, 1e-9);
+  }
+  EXPECT_NEAR(StressVec3(ReadState(dir + "/q1.30.h5"))[1], 1.3, 1e-9);
+  std::ifstream curve(dir + "/curve.csv");
+  std::string header;
+  std::getline(curve, header);
+  EXPECT_EQ(header.rfind("step,time,eps11,eps22", 0), 0u);
+}
+
+TEST(QuasistaticEngine, BadOptions) {
+  QuasistaticEngineOptions o;
+  o.strain_increment = -1;
+  EXPECT_THROW({ QuasistaticEngine e(o); }, InputError);
+}
+
+}  // namespace
+}  // namespace granprobe
