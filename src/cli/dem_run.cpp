@@ -11,7 +11,7 @@
 namespace granprobe::cli {
 
 void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
-  cmd.add_option("--engine", a.engine, "engine: dem (quasistatic: not available yet)")->capture_default_str();
+  cmd.add_option("--engine", a.engine, "engine: dem or quasistatic (quasistatic: equilibrate and biaxial only)")->capture_default_str();
   cmd.add_option("--drag", a.dem.relaxation.drag,
                  "relaxation drag rate on fluctuating velocities and spins, units of sqrt(K_N/m_d)")
       ->capture_default_str();
@@ -32,7 +32,7 @@ void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
 }
 
 std::unique_ptr<Engine> MakeEngine(const EngineArgs& a) {
-  Require(a.engine == "dem", "--engine " + a.engine + ": unknown or not available yet (use dem)");
+  Require(a.engine == "dem", "--engine " + a.engine + ": unknown engine for this command (expected dem or quasistatic; assemble runs on dem only)");
   Require(a.checkpoint_every >= 0, "--checkpoint-every must be >= 0");
   DemSolverOptions o = a.dem;
   // The loading phases share the numerical settings, without the relaxation drag.
