@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <random>
 
+#include "solvers/dem/dem_engine.h"
 #include "solvers/minimize/enthalpy.h"
 #include "solvers/minimize/enthalpy_assembly.h"
 #include "solvers/minimize/minimize_enthalpy.h"
@@ -68,6 +69,7 @@ TEST(EnthalpyProblem, HessianMatchesDifferencesOfGradient) {
   const State st = OverlappingPacking(60, 4);
   EnthalpyOptions eo;
   eo.pressure = 2.5;
+  eo.free_shear = true;
   EnthalpyProblem problem(st, eo);
   const std::vector<double> x = problem.InitialPoint();
   std::vector<double> g, gp, gm;
@@ -105,6 +107,7 @@ TEST_P(Minimizers, HexagonalLatticeReachesAnalyticSpacing) {
   EnthalpyMinimizationOptions o;
   o.minimizer = GetParam();
   o.pressure = p;
+  o.free_shear = true;  // the lattice must also come out unsheared
   const EnthalpyMinimizationSummary s = MinimizeEnthalpy(st, o);
   std::printf("%s\n", s.BriefReport().c_str());
   const double hc = 2 * r * p / (std::sqrt(3.0) * kn + p);
@@ -151,12 +154,54 @@ TEST_P(Assembly, GasToIsostaticEquilibrium) {
   // The final state's bookkeeping.
   EXPECT_EQ(st.params.mu, 0.0);
   EXPECT_TRUE(st.reference_cell.h() == st.cell.h());
-  for (int a = 0; a < 3; ++a) EXPECT_TRUE(st.control.IsStressControlled(a));
+  EXPECT_EQ(st.cell.h()(0, 1), 0.0);  // rectangular by default, ε12 held like the DEM assembly
+  EXPECT_TRUE(st.control.IsStressControlled(0) && st.control.IsStressControlled(1));
+  EXPECT_FALSE(st.control.IsStressControlled(2));
   for (const Vec2& v : st.v) EXPECT_EQ(v.norm(), 0.0);
   for (const Contact& c : st.contacts) EXPECT_EQ(c.delta, 0.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(All, Assembly, ::testing::Values("lbfgs", "ipopt", "fire"));
+
+TEST(Assembly, FreeShearAlsoZeroesSigma12) {
+  State st = testing::RandomGas(300, 0.3, 12, Frictionless(1e3));
+  MinimizeAssemblyOptions o;
+  o.free_shear = true;
+  const MinimizeAssemblySummary s = AssembleByMinimization(st, o);
+  std::printf("%s\n", s.BriefReport().c_str());
+  ASSERT_EQ(s.status, MinimizeAssemblySummary::Status::kConverged);
+  for (int a = 0; a < 3; ++a) EXPECT_TRUE(st.control.IsStressControlled(a));
+  const Vec3 sigma = StressVec3(st);
+  std::printf("sigma = (%.15g, %.15g, %.3g), h12/ly = %.3g\n", sigma[0], sigma[1], sigma[2],
+              st.cell.h()(0, 1) / st.cell.h()(1, 1));
+  EXPECT_NEAR(sigma[0], 1.0, 1e-9);
+  EXPECT_NEAR(sigma[1], 1.0, 1e-9);
+  EXPECT_NEAR(sigma[2], 0.0, 1e-9);
+  EXPECT_NE(st.cell.h()(0, 1), 0.0);  // a random packing needs a (small) shear for σ12 = 0
+  EXPECT_TRUE(ComputeResiduals(st, FindRattlers(st)).Below(1e-9));
+}
+
+// The minimized state is an equilibrium of the explicit engine too: an undamped, drag-free
+// DEM run from it (zero velocities, stress-controlled cell) keeps the static forces at 10⁻⁹.
+TEST(Assembly, MinimumIsAnEquilibriumOfTheDem) {
+  State st = testing::RandomGas(300, 0.3, 13, Frictionless(1e3));
+  const MinimizeAssemblySummary s = AssembleByMinimization(st, MinimizeAssemblyOptions{});
+  ASSERT_EQ(s.status, MinimizeAssemblySummary::Status::kConverged) << s.BriefReport();
+  DemOptions undamped;
+  undamped.drag = 0.0;
+  undamped.contact_damping = false;
+  DemEngine dem(st, undamped);
+  const Residuals r0 = dem.StaticResiduals();
+  dem.Run(2000);
+  const Residuals r1 = dem.StaticResiduals();
+  const double ke = dem.KineticEnergy();
+  std::printf("DEM residuals: at start %.3g (force %.3g, stress %.3g), after 2000 steps %.3g; "
+              "kinetic energy %.3g; time %.3g\n",
+              r0.Max(), r0.max_force, r0.max_stress_error, r1.Max(), ke, dem.time());
+  EXPECT_LT(r0.Max(), 1e-9);
+  EXPECT_LT(r1.Max(), 1e-9);
+  EXPECT_LT(ke, 1e-20);
+}
 
 TEST(Assembly, Deterministic) {
   const Parameters params = Frictionless(1e3);

@@ -23,7 +23,7 @@ namespace granprobe {
 
 struct EnthalpyOptions {
   double pressure = 1.0;     // P (force/length), the isotropic target
-  bool free_shear = true;    // h12 is a variable (σ12 → 0); else the cell keeps its shape h12
+  bool free_shear = false;   // h12 is a variable (σ12 → 0); else the cell keeps its shape h12
   double skin = 0.3;         // Verlet skin (units of d)
   double force_tol = 1e-6;   // stopping: max |F_i| over counted disks (units of P·d)
   double stress_tol = 1e-6;  // stopping: |σ − P| on the controlled components (units of P)

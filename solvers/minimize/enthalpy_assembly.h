@@ -18,7 +18,8 @@ struct MinimizeAssemblyOptions {
   double kappa_factor = 10;         // κ ratio of successive stages (> 1)
   double stage_tol = 1e-4;          // intermediate stages: max|F|, |σ − P_k| (units of P_k)
   double handover_tol = 1e-5;       // last stage: minimizer → Newton polish (units of P)
-  bool free_shear = true;           // last stage: h12 free so σ12 → 0 (earlier stages rectangular)
+  bool free_shear = false;          // last stage: h12 free (σ12 → 0, σ12 controlled); default:
+                                    // rectangular cell, ε12 held (as the DEM assembly)
   double skin = 0.3;                // Verlet skin (d)
   long max_evaluations = 2'000'000; // per stage
   bool verbose = false;             // progress on stderr
@@ -42,7 +43,8 @@ struct MinimizeAssemblySummary {
 
 // From a random gas (MakeRandomGas) at μ = 0 to a jammed equilibrium at the isotropic
 // pressure params.pressure; `state` is replaced by the result: contacts refreshed (δ = 0),
-// velocities zero, reference cell = final cell, control isotropic P, params unchanged.
+// velocities zero, reference cell = final cell, params unchanged, control σ11 = σ22 = P and
+// (rectangular cell) ε̇12 = 0 as in the DEM assembly, or σ12 = 0 with free_shear.
 MinimizeAssemblySummary AssembleByMinimization(State& state, const MinimizeAssemblyOptions& options);
 
 }  // namespace granprobe

@@ -14,7 +14,7 @@ struct EnthalpyMinimizationOptions {
   double handover_tol = 1e-6;       // minimizer stops at max|F|, |σ − P| below this (units of P)
   bool polish = true;               // Newton polish after the minimizer
   double tol = 1e-9;                // polish target (units of P·d and P)
-  bool free_shear = true;           // h12 free (σ12 → 0); false: the cell keeps its shape
+  bool free_shear = false;          // h12 free (σ12 → 0); false: the cell keeps its shape
   double skin = 0.3;                // Verlet skin (d)
   long max_evaluations = 2'000'000; // minimizer budget (f/∇f evaluations)
   bool verbose = false;             // progress on stderr
