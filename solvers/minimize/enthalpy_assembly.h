@@ -14,7 +14,7 @@ namespace granprobe {
 struct MinimizeAssemblyOptions {
   std::string minimizer = "lbfgs";  // lbfgs (NLopt) | ipopt | fire
   double tol = 1e-9;                // equilibrium criterion of DESIGN.md §2 (P·d and P)
-  double initial_kappa = 10;        // κ of the first stage (≥ target: a single stage at P)
+  double initial_kappa = 1e3;       // κ of the first stage (≥ target: a single stage at P)
   double kappa_factor = 10;         // κ ratio of successive stages (> 1)
   double stage_tol = 1e-4;          // intermediate stages: max|F|, |σ − P_k| (units of P_k)
   double handover_tol = 1e-5;       // last stage: minimizer → Newton polish (units of P)

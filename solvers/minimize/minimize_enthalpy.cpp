@@ -58,32 +58,41 @@ EnthalpyMinimizationSummary MinimizeEnthalpy(State& state, const EnthalpyMinimiz
   eo.skin = options.skin;
   eo.force_tol = eo.stress_tol = options.handover_tol;
 
-  WrapPositions(state);
-  {
-    EnthalpyProblem problem(state, eo);
-    std::vector<double> x = problem.InitialPoint();
-    MinimizerOptions mo;
-    mo.max_evaluations = options.max_evaluations;
-    mo.verbose = options.verbose;
-    // FIRE: unit masses on x; the stiffest modes have curvature ≈ a few K_N.
-    mo.fire_dt_max = 0.3 / std::sqrt(state.params.kn);
-    const MinimizerResult r = MakeMinimizer(options.minimizer)->Minimize(problem, x, mo);
-    summary.evaluations += r.evaluations;
-    summary.minimizer_iterations = r.iterations;
-    summary.list_builds += problem.list_builds();
-    summary.max_force = problem.max_force();
-    summary.stress_error = problem.stress_error();
-    summary.message = options.minimizer + ": " + r.message;
-    problem.Store(x, state);
-    summary.status = r.status == MinimizerResult::Status::kConverged
-                         ? EnthalpyMinimizationSummary::Status::kConverged
-                         : EnthalpyMinimizationSummary::Status::kNoConvergence;
-    if (options.verbose)
-      std::fprintf(stderr, " %s: %ld evaluations, residual %.3e\n", options.minimizer.c_str(),
-                   r.evaluations, r.residual);
-  }
-
-  if (options.polish) {
+  // Minimizer to the hand-over tolerance, then the Newton polish. A polish that finds an
+  // indefinite Hessian and leaves the basin (the minimizer stopped near a saddle) hands the
+  // point back with a 10× tighter hand-over, to FIRE: it needs no energy differences (which
+  // are at round-off there, where L-BFGS line searches stall) and slides off flat saddles.
+  double handover = options.handover_tol;
+  bool polished = false;
+  for (int attempt = 0; attempt < 5 && !polished; ++attempt, handover *= 0.1) {
+    const std::string minimizer = attempt == 0 ? options.minimizer : "fire";
+    WrapPositions(state);
+    eo.force_tol = eo.stress_tol = handover;
+    {
+      EnthalpyProblem problem(state, eo);
+      std::vector<double> x = problem.InitialPoint();
+      MinimizerOptions mo;
+      mo.max_evaluations = std::max(1L, options.max_evaluations - summary.evaluations);
+      mo.verbose = options.verbose;
+      // FIRE: unit masses on x; the stiffest modes have curvature ≈ a few K_N.
+      mo.fire_dt_max = 0.3 / std::sqrt(state.params.kn);
+      const MinimizerResult r = MakeMinimizer(minimizer)->Minimize(problem, x, mo);
+      summary.evaluations += r.evaluations;
+      summary.minimizer_iterations += r.iterations;
+      summary.list_builds += problem.list_builds();
+      summary.max_force = problem.max_force();
+      summary.stress_error = problem.stress_error();
+      summary.message = (attempt == 0 ? "" : summary.message + "; ") + minimizer + ": " + r.message;
+      problem.Store(x, state);
+      summary.status = r.status == MinimizerResult::Status::kConverged
+                           ? EnthalpyMinimizationSummary::Status::kConverged
+                           : EnthalpyMinimizationSummary::Status::kNoConvergence;
+      if (options.verbose)
+        std::fprintf(stderr, " %s: %ld evaluations, residual %.3e\n", minimizer.c_str(),
+                     r.evaluations, r.residual);
+      if (r.status != MinimizerResult::Status::kConverged) break;
+    }
+    if (!options.polish) break;
     // Polish on wrapped positions, so that the stored state is the polished point bit for bit
     // (wrapping afterwards would round a few positions); repeat if a disk crossed a face.
     PolishSummary ps;
@@ -99,9 +108,13 @@ EnthalpyMinimizationSummary MinimizeEnthalpy(State& state, const EnthalpyMinimiz
       summary.newton_iterations += ps.iterations;
       summary.list_builds += problem.list_builds();
       problem.Store(x, state);
-      if (AllWrapped(state)) break;
+      if (AllWrapped(state) || !ps.converged) break;
     }
     summary.message += "; polish: " + ps.message;
+    polished = ps.converged;
+    if (!polished && options.verbose)
+      std::fprintf(stderr, " polish failed (%s): back to fire with hand-over %.1e\n", ps.message.c_str(),
+                   0.1 * handover);
   }
   WrapPositions(state);
   state.control = Control::Isotropic(options.pressure);

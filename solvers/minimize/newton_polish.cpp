@@ -93,6 +93,7 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
   const int size = problem.Size();
   std::vector<double> g(size), g_trial(size), x_trial(size);
   std::vector<bool> rattler;
+  bool fatal = false;
   for (summary.rounds = 1; summary.rounds <= options.max_rounds; ++summary.rounds) {
     problem.SetIgnored({});
     problem.Evaluate(x, g);
@@ -115,6 +116,7 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
     for (int a = 2 * n; a < size; ++a) free_index[a] = nfree++;
 
     double best = problem.Residual();
+    const double start_residual = std::max(best, options.tol);
     int stalls = 0, nonmonotone = 3;
     while (summary.iterations < options.max_iterations) {
       const double residual = problem.Residual();
@@ -136,6 +138,11 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
                      problem.stress_error(), problem.active_pairs().size());
       }
       if (residual < 0.05 * options.tol) break;
+      if (residual > options.max_growth * start_residual) {
+        summary.message = "left the basin (indefinite Hessian)";
+        fatal = true;
+        break;
+      }
       if (residual < best * 0.5) {
         best = residual;
         stalls = 0;
@@ -187,6 +194,7 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
       }
       if (step.size() == 0) {
         summary.message = "Hessian could not be factorized";
+        fatal = true;
         break;
       }
       // Armijo on H while its decrease is resolvable above round-off; below, on |∇H| (which
@@ -231,7 +239,7 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
       summary.converged = true;
       break;
     }
-    if (summary.iterations >= options.max_iterations) break;
+    if (summary.iterations >= options.max_iterations || fatal) break;
   }
   summary.max_force = problem.max_force();
   summary.stress_error = problem.stress_error();

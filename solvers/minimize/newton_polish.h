@@ -16,6 +16,7 @@ struct PolishOptions {
   double tol = 1e-9;       // target: max |F| on non-rattlers (P·d) and |σ − P| (P)
   int max_iterations = 60;  // Newton iterations in all
   int max_rounds = 8;       // rattler detection / push-out / Newton rounds
+  double max_growth = 100;  // give up when the residual exceeds this × the initial one
   bool verbose = false;
   void Validate() const;
 };
