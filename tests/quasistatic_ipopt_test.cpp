@@ -1,0 +1,184 @@
+// The Ipopt cross-check of the quasistatic step (issue 5, SolveStepIpopt): an independent
+// constrained-optimisation formulation (slip variables, Coulomb cone constraints,
+// complementarity gap objective) against the semismooth Newton solver, within 10⁻⁶ relative on
+// δε⃗ and on the displacements, and against the analytic slip of the lattice.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "solvers/minimize/minimize_enthalpy.h"
+#include "solvers/quasistatic/quasistatic_solver.h"
+#include "src/model/contacts.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+Parameters Params(double kn, double mu) {
+  Parameters p;
+  p.kn = p.kt = kn;
+  p.mu = mu;
+  return p;
+}
+
+// Same fixture as quasistatic_solver_test: a frictionless packing by enthalpy minimization
+// (250 disks, κ = 10³), then μ = 0.3 with δ = 0.
+const State& Packing() {
+  static const std::unique_ptr<State> st = [] {
+    auto s = std::make_unique<State>(testing::RandomGas(250, 0.4, 7, Params(1e3, 0.0)));
+    EnthalpyMinimizationOptions o;
+    o.tol = 1e-11;
+    const EnthalpyMinimizationSummary sum = MinimizeEnthalpy(*s, o);
+    std::printf("  packing: %s\n", sum.BriefReport().c_str());
+    s->params.mu = 0.3;
+    for (Contact& c : s->contacts) c.delta = 0.0;
+    EvaluateContacts(*s);
+    return s;
+  }();
+  return *st;
+}
+
+State Lattice(double kn, double overlap) {
+  State st = testing::HexagonalLattice(6, 6, 0.5, overlap, Params(kn, 0.3));
+  EvaluateContacts(st);
+  const Vec3 s = StressVec3(st);
+  st.control = st.control.WithStress({s[0], s[1], s[2]});
+  return st;
+}
+
+// Newton in one sub-step (the implicit step the Ipopt formulation solves): no status halving.
+QuasistaticOptions Options(double tol) {
+  QuasistaticOptions o;
+  o.tol = tol;
+  o.max_status_change_fraction = 1.0;
+  if (const char* v = std::getenv("GRANPROBE_QS_VERBOSITY")) o.verbosity = std::atoi(v);
+  return o;
+}
+
+// Max over the input's non-rattlers of |u_newton − u_ipopt| (mean translation removed) and
+// max |u_newton|, displacements by minimum image from the input.
+struct DisplacementComparison {
+  double max_diff = 0, max_disp = 0;
+};
+
+// Real-space displacement of disk i from `in` to `out` (nearest periodic image).
+Vec2 Displacement(const State& in, const State& out, int i) {
+  const Vec2 ds = out.s[i] - in.s[i];
+  const Vec2 s = out.s[i] - Vec2(std::round(ds[0]), std::round(ds[1]));
+  return out.cell.h() * s - in.cell.h() * in.s[i];
+}
+
+DisplacementComparison CompareDisplacements(const State& in, const State& a, const State& b) {
+  const std::vector<bool> rattler = FindRattlers(in);
+  std::vector<Vec2> ua, ub;
+  Vec2 mean_a = Vec2::Zero(), mean_b = Vec2::Zero();
+  for (int i = 0; i < in.NumDisks(); ++i) {
+    if (rattler[i]) continue;
+    const Vec2 da = Displacement(in, a, i), db = Displacement(in, b, i);
+    ua.push_back(da);
+    ub.push_back(db);
+    mean_a += da;
+    mean_b += db;
+  }
+  mean_a /= ua.size();
+  mean_b /= ub.size();
+  DisplacementComparison c;
+  for (size_t k = 0; k < ua.size(); ++k) {
+    c.max_diff = std::max(c.max_diff, ((ua[k] - mean_a) - (ub[k] - mean_b)).norm());
+    c.max_disp = std::max(c.max_disp, (ua[k] - mean_a).norm());
+  }
+  return c;
+}
+
+void ExpectAgreement(const State& in, const StepResult& newton, const StepResult& ipopt, double bound) {
+  const double de = (newton.strain - ipopt.strain).norm() / newton.strain.norm();
+  const DisplacementComparison d = CompareDisplacements(in, newton.state, ipopt.state);
+  std::printf("  deps newton (%.12g %.12g %.12g)\n  deps ipopt  (%.12g %.12g %.12g)\n", newton.strain[0],
+              newton.strain[1], newton.strain[2], ipopt.strain[0], ipopt.strain[1], ipopt.strain[2]);
+  std::printf("  relative |deps difference| %.3g; displacements: max diff %.3g of max %.3g (relative %.3g); "
+              "sliding newton %d ipopt %d\n",
+              de, d.max_diff, d.max_disp, d.max_diff / d.max_disp, newton.summary.n_sliding, ipopt.summary.n_sliding);
+  EXPECT_LT(de, bound);
+  EXPECT_LT(d.max_diff / d.max_disp, bound);
+}
+
+// (a) Sticking: a neutral probe δσ⃗ ∝ σ⃗₀ on the δ = 0 packing slides nothing.
+TEST(QuasistaticIpopt, StickingProbeAgreesWithNewton) {
+  const State& st = Packing();
+  const Vec3 target = StressVec3(st) * (1 + 2 * 2.828e-3);
+  const QuasistaticOptions o = Options(1e-10);
+  const StepResult newton = SolveStep(st, StressStep(target), o);
+  const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
+  std::printf("newton: %s\nipopt:  %s\n        %s\n", newton.summary.BriefReport().c_str(),
+              ipopt.summary.BriefReport().c_str(), ipopt.summary.message.c_str());
+  ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
+  ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
+  EXPECT_EQ(newton.summary.n_substeps, 1);
+  EXPECT_EQ(ipopt.summary.n_sliding, 0);
+  EXPECT_EQ(newton.summary.n_sliding, 0);
+  ExpectAgreement(st, newton, ipopt, 1e-6);
+}
+
+// (b) Sliding: a deviatoric probe (σ11 − 0.01 P, σ22 + 0.01 P) makes contacts slide.
+TEST(QuasistaticIpopt, SlidingProbeAgreesWithNewton) {
+  const State& st = Packing();
+  const Vec3 target = StressVec3(st) + Vec3(-0.01, 0.01, 0.0);
+  const QuasistaticOptions o = Options(1e-10);
+  const StepResult newton = SolveStep(st, StressStep(target), o);
+  const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
+  std::printf("newton: %s\nipopt:  %s\n        %s\n", newton.summary.BriefReport().c_str(),
+              ipopt.summary.BriefReport().c_str(), ipopt.summary.message.c_str());
+  ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
+  ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
+  EXPECT_EQ(newton.summary.n_substeps, 1);
+  EXPECT_GT(newton.summary.n_sliding, 0);
+  EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
+  ExpectAgreement(st, newton, ipopt, 1e-6);
+}
+
+// The lattice contact driven past the Coulomb limit in pure shear (see
+// quasistatic_solver_test): mean slip of the horizontal contacts 1.5·(a·e − μF_N/K_T).
+TEST(QuasistaticIpopt, LatticeContactPastTheCoulombLimitSlipsAnalytically) {
+  const double kn = 1e5;
+  const State st = Lattice(kn, 1e-5);
+  const double mu = st.params.mu;
+  const double fn = st.contacts[0].fn;
+  const double a = st.Branch(st.contacts[0]).norm();
+  const double onset = mu * fn / (st.params.kt * a);
+  for (double factor : {0.5, 1.5}) {
+    const double e = factor * onset;
+    const StepControl control = MixedStep({false, false, false}, Vec3::Zero(), Vec3(0, 0, std::sqrt(2.0) * e));
+    const QuasistaticOptions o = Options(1e-9);
+    const StepResult ipopt = SolveStepIpopt(st, control, o);
+    const StepResult newton = SolveStep(st, control, o);
+    std::printf("e = %.2f onset: ipopt %s\n  %s\n", factor, ipopt.summary.BriefReport().c_str(),
+                ipopt.summary.message.c_str());
+    ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
+    ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
+    const double expected = factor > 1 ? 1.5 * (a * e - mu * fn / st.params.kt) : 0.0;
+    auto mean_slip = [](const StepResult& r, int* count) {
+      double mean = 0;
+      *count = 0;
+      for (const ContactSlip& s : r.slips) {
+        if (std::abs(s.normal.x()) < 0.99) continue;
+        ++*count;
+        mean += std::abs(s.slip);
+      }
+      return *count ? mean / *count : 0.0;
+    };
+    int ni = 0, nn = 0;
+    const double mi = mean_slip(ipopt, &ni), mn = mean_slip(newton, &nn);
+    std::printf("  horizontal slid: ipopt %d, newton %d; mean slip ipopt %.10g, newton %.10g, analytic %.10g\n", ni,
+                nn, mi, mn, expected);
+    EXPECT_EQ(ni, factor > 1 ? st.NumDisks() : 0);
+    EXPECT_EQ(static_cast<int>(ipopt.slips.size()), ni);
+    EXPECT_NEAR(mi, expected, 1e-3 * expected + 1e-15);
+    EXPECT_NEAR(mi, mn, 1e-6 * expected + 1e-15);
+  }
+}
+
+}  // namespace
+}  // namespace granprobe
