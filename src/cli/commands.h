@@ -12,5 +12,6 @@ void RegisterModuli(CLI::App& app);
 void RegisterAssemble(CLI::App& app);
 void RegisterBiaxial(CLI::App& app);
 void RegisterEquilibrate(CLI::App& app);
+void RegisterProbe(CLI::App& app);
 
 }  // namespace granprobe::cli

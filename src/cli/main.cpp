@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   cli::RegisterAssemble(app);
   cli::RegisterBiaxial(app);
   cli::RegisterEquilibrate(app);
+  cli::RegisterProbe(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,296 @@
+#include "src/protocols/probe.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <sstream>
+
+#include "solvers/dem/dem_solver.h"
+#include "src/analysis/moduli.h"
+#include "src/model/contacts.h"
+#include "src/model/error.h"
+#include "src/model/observables.h"
+#include "src/protocols/equilibrate.h"
+
+namespace granprobe {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string Format(const char* fmt, double a, double b = 0, double c = 0, double d = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, a, b, c, d);
+  return buf;
+}
+
+// Status names of the table (probe_table.h): converged | no_convergence | unstable |
+// load_limit | failure; "not_reached" for the amplitudes after a failure.
+std::string StatusName(StepSummary::Status s) {
+  switch (s) {
+    case StepSummary::Status::kConverged: return "converged";
+    case StepSummary::Status::kNoConvergence: return "no_convergence";
+    case StepSummary::Status::kUnstable: return "unstable";
+    case StepSummary::Status::kLoadLimit: return "load_limit";
+    case StepSummary::Status::kFailure: return "failure";
+  }
+  return "failure";
+}
+
+// Normal forces of the contacts of a record state, looked up by unordered pair and normal.
+class NormalForceLookup {
+ public:
+  explicit NormalForceLookup(const State& st) : st_(st) {
+    for (int c = 0; c < static_cast<int>(st.contacts.size()); ++c)
+      by_pair_.emplace(std::minmax(st.contacts[c].i, st.contacts[c].j), c);
+  }
+  double operator()(const ContactSlip& s) const {
+    const auto [lo, hi] = by_pair_.equal_range(std::minmax(s.i, s.j));
+    for (auto it = lo; it != hi; ++it) {
+      const Contact& k = st_.contacts[it->second];
+      Vec2 n = st_.Branch(k).normalized();
+      if (k.i != s.i) n = -n;
+      if (n.dot(s.normal) > 0.9) return k.fn;
+    }
+    return 0.0;
+  }
+
+ private:
+  const State& st_;
+  std::multimap<std::pair<int, int>, int> by_pair_;
+};
+
+double NormalAngle(const Vec2& n) {
+  double a = std::atan2(n[1], n[0]) * 180.0 / std::numbers::pi;
+  while (a < 0) a += 180.0;
+  while (a >= 180.0) a -= 180.0;
+  return a;
+}
+
+// The ipopt path: each amplitude as one step from σ₀ (an independent cross-check).
+PathResult IpoptPath(const State& s0, const Vec3& sigma0, const Vec3& unit, const ProbeOptions& o,
+                     const QuasistaticOptions& q) {
+  PathResult out;
+  out.summary.status = StepSummary::Status::kConverged;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (double amp : o.amplitudes) {
+    const Vec3 dsig = amp * o.base * unit;
+    StepResult r = SolveStepIpopt(s0, StressStep(sigma0 + dsig), q);
+    out.summary.iterations += r.summary.iterations;
+    if (!r.summary.ok()) {
+      out.summary.status = r.summary.status;
+      out.summary.message = "amplitude " + std::to_string(amp) + ": " + r.summary.message;
+      out.summary.residuals = r.summary.residuals;
+      break;
+    }
+    PathRecord rec;
+    rec.amplitude = amp;
+    rec.dsig = dsig;
+    rec.deps = StrainVec3(r.state.cell, s0.cell);
+    rec.summary = r.summary;
+    rec.slips = std::move(r.slips);
+    rec.state = std::move(r.state);
+    out.records.push_back(std::move(rec));
+  }
+  out.summary.seconds = Seconds(t0);
+  return out;
+}
+
+}  // namespace
+
+const char* ToString(ProbeSolver solver) {
+  switch (solver) {
+    case ProbeSolver::kQuasistatic: return "quasistatic";
+    case ProbeSolver::kDem: return "dem";
+    case ProbeSolver::kIpopt: return "ipopt";
+  }
+  return "unknown";
+}
+
+ProbeSolver ParseProbeSolver(const std::string& name) {
+  if (name == "quasistatic") return ProbeSolver::kQuasistatic;
+  if (name == "dem") return ProbeSolver::kDem;
+  if (name == "ipopt") return ProbeSolver::kIpopt;
+  throw InputError("--solver " + name + ": unknown solver (quasistatic, dem or ipopt)");
+}
+
+double ProbeOptions::Tolerance() const {
+  if (tol > 0) return tol;
+  return solver == ProbeSolver::kDem ? 1e-4 : 1e-9;
+}
+
+void ProbeOptions::Validate() const {
+  Require(std::isfinite(base) && base > 0, "ProbeOptions::base = " + std::to_string(base) + ": must be > 0");
+  Require(std::isfinite(tol) && tol >= 0, "ProbeOptions::tol = " + std::to_string(tol) + ": must be >= 0");
+  Require(!amplitudes.empty(), "ProbeOptions::amplitudes: empty");
+  for (size_t a = 0; a < amplitudes.size(); ++a)
+    Require(std::isfinite(amplitudes[a]) && amplitudes[a] > 0 && (a == 0 || amplitudes[a] > amplitudes[a - 1]),
+            "ProbeOptions::amplitudes: must be finite, > 0 and increasing");
+  Require(std::isfinite(slip_threshold) && slip_threshold >= 0,
+          "ProbeOptions::slip_threshold = " + std::to_string(slip_threshold) + ": must be >= 0");
+  QuasistaticOptions q = quasistatic;
+  q.tol = Tolerance();
+  q.max_input_residual = std::max(q.max_input_residual, q.tol);
+  q.Validate();
+  DemProbeOptions d = dem;
+  d.tol = Tolerance();
+  d.Validate();
+}
+
+std::string ProbeRunSummary::BriefReport() const {
+  std::ostringstream os;
+  os << n_directions << " directions, " << records.size() << " records, " << n_failed << " failed, " << seconds
+     << " s";
+  return os.str();
+}
+
+ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>& directions,
+                          const ProbeOptions& options, const ProbeProgress& progress) {
+  options.Validate();
+  Require(!directions.empty(), "probe: no directions");
+  for (size_t d = 0; d < directions.size(); ++d)
+    Require(directions[d].unit.allFinite() && directions[d].unit.norm() > 1e-12,
+            "probe: direction " + std::to_string(d) + " (" + directions[d].label + ") is zero or not finite");
+  state.Validate();
+  const auto t_all = std::chrono::steady_clock::now();
+  const double tol = options.Tolerance();
+  ProbeRunSummary out;
+  out.n_directions = static_cast<int>(directions.size());
+
+  // σ₀: the measured stress, all three components stress-controlled at it.
+  State s0 = state;
+  EvaluateContacts(s0);
+  {
+    const Vec3 sig = StressVec3(s0);
+    s0.control = s0.control.WithStress({sig[0], sig[1], sig[2]});
+  }
+  const Residuals r0 = ComputeResiduals(s0, FindRattlers(s0));
+  out.input_residual = r0.Max();
+
+  QuasistaticOptions q = options.quasistatic;
+  q.tol = tol;
+  q.keep_states = true;
+  q.input_policy = InputPolicy::kRefuse;
+  if (!r0.Below(tol)) {
+    const std::string what = "state " + options.state_id + " is not in equilibrium to --tol " + Format("%.3g", tol) +
+                             ": " + Format("max|F| %.3g P.d, max|M| %.3g P.d^2", r0.max_force, r0.max_moment);
+    Require(options.polish, what + " (equilibrate it first, or pass --polish)");
+    if (options.solver == ProbeSolver::kDem) {
+      DemSolverOptions dso;
+      dso.relaxation = options.dem.dem;
+      dso.check_every = options.dem.check_every;
+      DemSolver engine(dso);
+      EquilibrateOptions eo;
+      eo.tol = tol;
+      eo.max_steps = options.dem.max_steps;
+      const AdvanceSummary a = Equilibrate(s0, engine, eo);
+      Require(a.ok(), what + "; polishing by DEM relaxation failed: " + a.BriefReport());
+    } else {
+      const StepResult p = Polish(s0, q);
+      Require(p.summary.ok(), what + "; polishing failed: " + p.summary.BriefReport());
+      s0 = p.state;
+    }
+    const Residuals r1 = ComputeResiduals(s0, FindRattlers(s0));
+    out.warnings.push_back(what + "; polished to " + Format("%.3g", r1.Max()));
+    const Vec3 sig = StressVec3(s0);
+    s0.control = s0.control.WithStress({sig[0], sig[1], sig[2]});
+  }
+  out.stress0 = StressVec3(s0);
+
+  const ModuliSummary ms = ComputeModuli(s0, ModuliOptions{});
+  if (ms.ok()) {
+    out.moduli = ms.C * (s0.params.kn / s0.params.pressure);
+  } else {
+    out.moduli.setConstant(kNaN);
+    out.warnings.push_back("moduli of the state failed (" + ms.BriefReport() + "): deps_e, deps_p are NaN");
+  }
+
+  std::unique_ptr<QuasistaticSolver> qs;
+  if (options.solver == ProbeSolver::kQuasistatic) qs = std::make_unique<QuasistaticSolver>(s0, q);
+  DemProbeOptions dem = options.dem;
+  dem.tol = tol;
+  dem.keep_states = true;
+
+  for (int d = 0; d < out.n_directions; ++d) {
+    const ProbeDirection& dir = directions[d];
+    const Vec3 unit = dir.unit.normalized();
+    PathResult path;
+    switch (options.solver) {
+      case ProbeSolver::kQuasistatic: path = qs->FollowStressPath(unit, options.base, options.amplitudes); break;
+      case ProbeSolver::kDem: path = FollowStressPathDem(s0, unit, options.base, options.amplitudes, dem); break;
+      case ProbeSolver::kIpopt: path = IpoptPath(s0, out.stress0, unit, options, q); break;
+    }
+    std::vector<ProbeRecord> rows;
+    for (size_t a = 0; a < options.amplitudes.size(); ++a) {
+      ProbeRecord r;
+      r.state = options.state_id;
+      r.direction = d;
+      r.label = dir.label;
+      r.alpha = dir.AlphaDegrees();
+      r.k = options.amplitudes[a];
+      r.dsig = r.k * options.base * unit;
+      r.solver = ToString(options.solver);
+      if (a < path.records.size()) {
+        PathRecord& rec = path.records[a];
+        r.deps = rec.deps;
+        r.status = "converged";
+        r.iterations = rec.summary.iterations;
+        r.residual = rec.summary.residuals.Max();
+        r.n_opened = rec.summary.n_opened;
+        r.n_created = rec.summary.n_created;
+        r.n_rattlers_removed = rec.summary.n_rattlers_removed;
+        r.seconds = rec.summary.seconds;
+        const double threshold = options.slip_threshold * rec.deps.norm();
+        const NormalForceLookup fn(rec.state);
+        for (const ContactSlip& c : rec.slips) {
+          if (!(std::abs(c.slip) > threshold)) continue;
+          ++r.n_sliding;
+          SlidingRecord sr;
+          sr.direction = d;
+          sr.k = r.k;
+          sr.i = c.i;
+          sr.j = c.j;
+          sr.normal_angle = NormalAngle(c.normal);
+          sr.slip = c.slip;
+          sr.fn = fn(c);
+          out.sliding.push_back(sr);
+        }
+        DecomposeStrain(out.moduli, r);
+        rec.state = State{};  // release memory early
+      } else {
+        r.deps = Vec3::Constant(kNaN);
+        r.deps_e = ms.ok() ? Vec3(out.moduli.lu().solve(r.dsig)) : Vec3::Constant(kNaN);
+        r.deps_p = Vec3::Constant(kNaN);
+        if (a == path.records.size()) {
+          r.status = StatusName(path.summary.status);
+          r.iterations = path.summary.iterations;
+          r.residual = path.summary.residual_history.empty() ? path.summary.residuals.Max()
+                                                             : path.summary.residual_history.back();
+          r.seconds = path.summary.seconds;
+        } else {
+          r.status = "not_reached";
+          r.residual = kNaN;
+        }
+      }
+      rows.push_back(r);
+    }
+    if (!path.summary.ok()) {
+      ++out.n_failed;
+      out.warnings.push_back("direction " + std::to_string(d) + " (" + dir.label + "): " +
+                             StatusName(path.summary.status) + ": " + path.summary.message);
+    }
+    if (progress) progress(d, rows);
+    out.records.insert(out.records.end(), rows.begin(), rows.end());
+  }
+  out.seconds = Seconds(t_all);
+  return out;
+}
+
+}  // namespace granprobe

@@ -1,0 +1,76 @@
+// The probe driver (DESIGN.md §4, docs/probes.md): for each direction d̂ of a probe set, follow
+// the proportional stress path σ₀ + t·base·d̂ over the requested amplitudes with the chosen
+// solver, and fill the probe table (one ProbeRecord per direction × amplitude: δσ⃗, δε⃗,
+// δε⃗ᴱ = C⁻¹δσ⃗ with C the elastic moduli of σ₀, δε⃗ᴾ = δε⃗ − δε⃗ᴱ) and the per-contact sliding
+// increments.
+//
+// Solvers: quasistatic (QuasistaticSolver::FollowStressPath, one solver per state reused over
+// the directions), dem (FollowStressPathDem: ramp + tuned relaxation at every amplitude), ipopt
+// (SolveStepIpopt, each amplitude as one step from σ₀; small systems only).
+//
+// A direction that fails (no convergence, unstable tangent, load limit, …) is recorded with its
+// status: the record of the amplitude that failed carries that status, later amplitudes of the
+// direction "not_reached"; their strains are NaN. Never an exception, never a number.
+#pragma once
+#include <functional>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "solvers/quasistatic/quasistatic_solver.h"
+#include "src/io/probe_table.h"
+#include "src/protocols/dem_probe.h"
+#include "src/protocols/probe_set.h"
+
+namespace granprobe {
+
+enum class ProbeSolver { kQuasistatic, kDem, kIpopt };
+const char* ToString(ProbeSolver solver);
+// "quasistatic" | "dem" | "ipopt"; InputError naming the text otherwise.
+ProbeSolver ParseProbeSolver(const std::string& name);
+
+struct ProbeOptions {
+  ProbeSolver solver = ProbeSolver::kQuasistatic;
+  double base = 2.0 * std::numbers::sqrt2 * 1e-3;      // base amplitude |δσ⃗| (P), > 0
+  std::vector<double> amplitudes{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};  // multipliers k (> 0, increasing)
+  // Equilibrium tolerance of every record (P·d, P·d², P); 0: the solver's default
+  // (quasistatic / ipopt 1e-9, dem 1e-4). ≥ 0.
+  double tol = 0;
+  // The input state must be in equilibrium to the probe tolerance. If it is not: polish it
+  // first (polish = true: quasistatic Polish for quasistatic/ipopt, DEM relaxation for dem; a
+  // warning) or refuse (InputError naming the residual).
+  bool polish = false;
+  QuasistaticOptions quasistatic;  // tol, input_policy overridden
+  DemProbeOptions dem;             // tol overridden
+  // A contact counts as sliding (n_sliding, sliding table) when |slip| exceeds this fraction
+  // of |δε⃗|·d, the scale of the affine relative displacement (the same rule for every solver:
+  // the explicit engine's kinematic slips have a noise floor). ≥ 0.
+  double slip_threshold = 1e-3;
+  std::string state_id = "state";  // the `state` column
+  double Tolerance() const;        // the effective tolerance
+  void Validate() const;           // InputError naming the field
+};
+
+struct ProbeRunSummary {
+  std::vector<ProbeRecord> records;   // direction-major, amplitudes in order
+  std::vector<SlidingRecord> sliding;  // per (direction, k, contact that slid), cumulated from σ₀
+  std::vector<std::string> warnings;  // e.g. the input was polished, the moduli failed
+  Vec3 stress0 = Vec3::Zero();        // σ⃗₀ (P) of the (polished) input
+  Mat3 moduli = Mat3::Zero();         // C used for δε⃗ᴱ, units of P (δσ⃗ = C·δε⃗)
+  double input_residual = 0;          // max residual of the input state (before polishing)
+  int n_directions = 0;
+  int n_failed = 0;                   // directions with at least one failed amplitude
+  double seconds = 0;                 // wall time of the whole run (moduli and polish included)
+  bool ok() const { return n_failed == 0; }
+  std::string BriefReport() const;
+};
+
+// Called after each direction (index, its records) — progress reports.
+using ProbeProgress = std::function<void(int direction, const std::vector<ProbeRecord>& records)>;
+
+// Runs every direction of `directions` from `state`. Throws InputError for bad options,
+// directions (zero / non-finite) or an input state that is not in equilibrium (polish = false).
+ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>& directions,
+                          const ProbeOptions& options, const ProbeProgress& progress = {});
+
+}  // namespace granprobe
