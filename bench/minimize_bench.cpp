@@ -1,5 +1,5 @@
 // Enthalpy-minimization assembly (issue 4): 5600 disks, κ = 10⁴, residual 10⁻⁹, from the random
-// gas at solid fraction 0.3, for each minimizer; plus the cost of one H/∇H evaluation.
+// assembly gas at solid fraction 0.4 (ipopt: 300 disks), for each minimizer; plus the cost of one H/∇H evaluation.
 // Results: docs/performance.md, section "Enthalpy minimization".
 //   build-*/bench/minimize_bench [--benchmark_filter=lbfgs]
 #include <benchmark/benchmark.h>
@@ -8,24 +8,18 @@
 
 #include "solvers/minimize/enthalpy.h"
 #include "solvers/minimize/enthalpy_assembly.h"
-#include "src/protocols/random_gas.h"
+#include "src/protocols/assembly.h"
 
 namespace granprobe {
 namespace {
 
-Parameters AssemblyParameters(double kappa) {
-  Parameters p;
-  p.kn = p.kt = kappa;
-  p.mu = 0.0;
-  p.pressure = 1.0;
-  return p;
-}
-
+// The gas of `granprobe assemble` (MakeAssemblyGas: φ = 0.4, μ = 0, P = 1, K_T = K_N = κ).
 State Gas(int n, std::uint64_t seed, double kappa) {
-  RandomGasOptions o;
+  AssemblyOptions o;
   o.n = n;
   o.seed = seed;
-  return MakeRandomGas(o, AssemblyParameters(kappa));
+  o.kappa = kappa;
+  return MakeAssemblyGas(o);
 }
 
 void BM_Assemble(benchmark::State& bs, const char* minimizer) {
@@ -53,7 +47,6 @@ void BM_Assemble(benchmark::State& bs, const char* minimizer) {
 void BM_EvaluateEnthalpy(benchmark::State& bs) {
   State st = Gas(5600, 1, 1e4);
   MinimizeAssemblyOptions o;
-  o.minimizer = "fire";
   AssembleByMinimization(st, o);
   EnthalpyOptions eo;
   EnthalpyProblem problem(st, eo);
@@ -64,7 +57,7 @@ void BM_EvaluateEnthalpy(benchmark::State& bs) {
 
 BENCHMARK_CAPTURE(BM_Assemble, lbfgs, "lbfgs")->Args({5600, 10000})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK_CAPTURE(BM_Assemble, fire, "fire")->Args({5600, 10000})->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK_CAPTURE(BM_Assemble, ipopt, "ipopt")->Args({1400, 10000})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK_CAPTURE(BM_Assemble, ipopt, "ipopt")->Args({300, 10000})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_EvaluateEnthalpy)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -120,23 +120,10 @@ PolishSummary PolishEquilibrium(EnthalpyProblem& problem, std::vector<double>& x
     int stalls = 0, nonmonotone = 3;
     while (summary.iterations < options.max_iterations) {
       const double residual = problem.Residual();
-      if (options.verbose) {
-        int worst = -1;
-        double wf = -1;
-        for (int i = 0; i < n; ++i)
-          if (!rattler[i] && problem.forces()[i].norm() > wf) wf = problem.forces()[i].norm(), worst = i;
-        std::string info;
-        for (const auto& ap : problem.active_pairs())
-          if (ap.i == worst || ap.j == worst) {
-            const int other = ap.i == worst ? ap.j : ap.i;
-            char buf[96];
-            std::snprintf(buf, sizeof buf, " [%d%s h=%.2e]", other, rattler[other] ? "R" : "", ap.fn / problem.kn());
-            info += buf;
-          }
-        std::fprintf(stderr, "  newton round %d it %d: max force %.3e (disk %d:%s), stress error %.3e, contacts %zu\n",
-                     summary.rounds, summary.iterations, problem.max_force(), worst, info.c_str(),
-                     problem.stress_error(), problem.active_pairs().size());
-      }
+      if (options.verbose)
+        std::fprintf(stderr, "  newton round %d it %d: max force %.3e, stress error %.3e, contacts %zu\n",
+                     summary.rounds, summary.iterations, problem.max_force(), problem.stress_error(),
+                     problem.active_pairs().size());
       if (residual < 0.05 * options.tol) break;
       if (residual > options.max_growth * start_residual) {
         summary.message = "left the basin (indefinite Hessian)";
