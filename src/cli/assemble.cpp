@@ -22,6 +22,7 @@ struct AssembleArgs {
   AssemblyOptions options;
   std::string method = "dem";
   std::string minimizer = "lbfgs";
+  bool tol_given = false;  // --tol on the command line (else each method's default)
   bool json = false;
   EngineArgs engine;
 };
@@ -60,7 +61,8 @@ void RunAssemble(AssembleArgs& a) {
   if (a.method == "minimize") {
     MinimizeAssemblyOptions mo;
     mo.minimizer = a.minimizer;
-    mo.tol = a.options.tol;
+    // The minimizer polishes to 1e-9 by default (issue 4); an explicit --tol overrides it.
+    if (a.tol_given) mo.tol = a.options.tol;
     mo.verbose = !a.engine.quiet;
     mo.Validate();
     State st = MakeAssemblyGas(a.options);
@@ -102,7 +104,9 @@ void RegisterAssemble(CLI::App& app) {
   cmd->add_option("--n", args->options.n, "number of disks")->capture_default_str();
   cmd->add_option("--kappa", args->options.kappa, "stiffness number K_N/P")->capture_default_str();
   cmd->add_option("--seed", args->options.seed, "random seed of the gas")->capture_default_str();
-  cmd->add_option("--tol", args->options.tol, "equilibrium tolerance (P d)")->capture_default_str();
+  cmd->add_option("--tol", args->options.tol,
+                 "equilibrium tolerance (P d); default 1e-4 for dem, 1e-9 for minimize")
+      ->capture_default_str();
   cmd->add_option("--max-steps", args->options.max_steps, "DEM step budget")->capture_default_str();
   cmd->add_option("--method", args->method, "dem | minimize")->capture_default_str();
   cmd->add_option("--minimizer", args->minimizer, "lbfgs | ipopt | fire (method minimize)")->capture_default_str();
@@ -110,7 +114,10 @@ void RegisterAssemble(CLI::App& app) {
   // Frictionless assembly from a gas relaxes fastest with a weak drag (docs/dem.md).
   args->engine.dem.relaxation.drag = kAssemblyDrag;
   AddEngineOptions(*cmd, args->engine);
-  cmd->callback([args] { RunAssemble(*args); });
+  cmd->callback([args, cmd] {
+    args->tol_given = cmd->count("--tol") > 0;
+    RunAssemble(*args);
+  });
 }
 
 }  // namespace granprobe::cli
