@@ -12,6 +12,7 @@
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contacts.h"
+#include "src/model/error.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
@@ -112,8 +113,7 @@ TEST(QuasistaticIpopt, StickingProbeAgreesWithNewton) {
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
   const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
-  std::printf("newton: %s\nipopt:  %s\n        %s\n", newton.summary.BriefReport().c_str(),
-              ipopt.summary.BriefReport().c_str(), ipopt.summary.message.c_str());
+  std::printf("newton: %s\nipopt:  %s\n", newton.summary.BriefReport().c_str(), ipopt.summary.BriefReport().c_str());
   ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
   ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
   EXPECT_EQ(newton.summary.n_substeps, 1);
@@ -129,14 +129,59 @@ TEST(QuasistaticIpopt, SlidingProbeAgreesWithNewton) {
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
   const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
-  std::printf("newton: %s\nipopt:  %s\n        %s\n", newton.summary.BriefReport().c_str(),
-              ipopt.summary.BriefReport().c_str(), ipopt.summary.message.c_str());
+  std::printf("newton: %s\nipopt:  %s\n", newton.summary.BriefReport().c_str(), ipopt.summary.BriefReport().c_str());
   ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
   ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
   EXPECT_EQ(newton.summary.n_substeps, 1);
   EXPECT_GT(newton.summary.n_sliding, 0);
   EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
   ExpectAgreement(st, newton, ipopt, 1e-6);
+}
+
+// A larger deviatoric probe (3·10⁻² P, the order of the 12th amplitude of a probe set): many
+// more contacts slide, and the sliding sets must coincide.
+TEST(QuasistaticIpopt, LargerDeviatoricProbeAgreesWithNewton) {
+  const State& st = Packing();
+  const Vec3 target = StressVec3(st) + Vec3(0.03, -0.03, 0.02);
+  const QuasistaticOptions o = Options(1e-10);
+  const StepResult newton = SolveStep(st, StressStep(target), o);
+  const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
+  std::printf("newton: %s\nipopt:  %s\n", newton.summary.BriefReport().c_str(), ipopt.summary.BriefReport().c_str());
+  ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
+  ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
+  EXPECT_EQ(newton.summary.n_substeps, 1);
+  EXPECT_GT(newton.summary.n_sliding, 4);
+  EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
+  EXPECT_GT(newton.summary.n_opened, 0);  // contacts open too
+  EXPECT_EQ(ipopt.summary.n_opened, newton.summary.n_opened);
+  ExpectAgreement(st, newton, ipopt, 1e-6);
+}
+
+// Unloading σ11: weak contacts open during the step (the contact set is not that of the input).
+TEST(QuasistaticIpopt, UnloadingProbeWithOpeningContactsAgreesWithNewton) {
+  const State& st = Packing();
+  const Vec3 target = StressVec3(st) + Vec3(-0.05, 0.0, 0.0);
+  const QuasistaticOptions o = Options(1e-10);
+  const StepResult newton = SolveStep(st, StressStep(target), o);
+  const StepResult ipopt = SolveStepIpopt(st, StressStep(target), o);
+  std::printf("newton: %s\nipopt:  %s\n", newton.summary.BriefReport().c_str(), ipopt.summary.BriefReport().c_str());
+  ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
+  ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
+  EXPECT_EQ(newton.summary.n_substeps, 1);
+  EXPECT_GT(ipopt.summary.n_opened, 0);
+  EXPECT_EQ(ipopt.summary.n_opened, newton.summary.n_opened);
+  EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
+  ExpectAgreement(st, newton, ipopt, 1e-6);
+}
+
+// Bad input: a state out of equilibrium is refused under InputPolicy::kRefuse.
+TEST(QuasistaticIpopt, NonEquilibratedInputIsRefused) {
+  State st = Packing();
+  st.s[FindRattlers(st)[0] ? 1 : 0] += Vec2(1e-4, 0);
+  EvaluateContacts(st);
+  QuasistaticOptions o = Options(1e-10);
+  o.input_policy = InputPolicy::kRefuse;
+  EXPECT_THROW(SolveStepIpopt(st, StressStep(StressVec3(st)), o), InputError);
 }
 
 // The lattice contact driven past the Coulomb limit in pure shear (see

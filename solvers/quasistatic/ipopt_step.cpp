@@ -104,7 +104,8 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   quasistatic::StepNlpSettings s1;
   s1.verbose = o.verbosity >= 3;
   s1.tol = 1e-10;
-  s1.constraint_tol = 1e-2 * o.tol;
+  s1.constraint_tol = 0.5 * o.tol;  // identification only; the rounding floor is ~K_N·ε·d
+  s1.max_iterations = 500;
   // Stage 1: the full complementarity problem.
   std::vector<SlipMode> modes(delta0.size(), SlipMode::kFree);
   quasistatic::StepNlpResult r = quasistatic::SolveStepNlp(sys, delta0, modes, x, slip, s1);
@@ -126,13 +127,13 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   // Stage 2: fixed complementarity, corrected until stable.
   quasistatic::StepNlpSettings s2 = s1;
   s2.stop_at_feasibility = true;
-  s2.constraint_tol = 0.1 * o.tol;
+  s2.constraint_tol = 0.25 * o.tol;
   s2.mu_init = 1e-9;
   s2.bound_push = 1e-9;
-  s2.max_iterations = 500;
+  s2.max_iterations = 200;
   const double force_tol = o.tol * pressure;
   bool stable = false;
-  for (int round = 0; round < 30 && !stable; ++round) {
+  for (int round = 0; round < 10 && !stable; ++round) {
     ++out.rounds;
     for (size_t k = 0; k < modes.size(); ++k)
       if (modes[k] == SlipMode::kStick || modes[k] == SlipMode::kOpen) slip[k] = 0.0;
@@ -171,6 +172,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
       std::fprintf(stderr, "  ipopt stage 2 round %d: %s, %d iterations, %d mode changes, %zu formed\n", round,
                    r.status.c_str(), r.iterations, changes, formed.size());
     stable = r.ok && changes == 0 && formed.empty();
+    if (!r.ok && changes == 0 && formed.empty()) break;  // infeasible with a stable set: give up
   }
   // Verification through the shared Coulomb law (unshifted δ).
   forces = quasistatic::EvaluateShifted(sys, delta0, x, slip, &ev);

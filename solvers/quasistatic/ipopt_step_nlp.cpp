@@ -371,7 +371,8 @@ StepNlpResult SolveStepNlp(ResidualSystem& sys, const std::vector<double>& delta
   o.SetStringValue("nlp_scaling_method", "none");  // scaled by hand (L, P, A·P)
   o.SetNumericValue("tol", s.tol);
   o.SetNumericValue("constr_viol_tol", s.constraint_tol);
-  o.SetNumericValue("acceptable_tol", 1e3 * s.tol);
+  o.SetNumericValue("acceptable_tol", 1e4 * s.tol);
+  o.SetIntegerValue("acceptable_iter", 5);
   o.SetNumericValue("acceptable_constr_viol_tol", s.constraint_tol);
   o.SetNumericValue("mu_init", s.mu_init);
   o.SetNumericValue("bound_push", s.bound_push);
