@@ -66,7 +66,13 @@ struct QuasistaticOptions {
   bool line_search = true;       // backtracking on the merit ½|r|² (Armijo)
   int max_line_search = 20;      // backtracking steps (> 0)
   double armijo = 1e-4;          // sufficient decrease coefficient in (0, 0.5)
-  LinearSolverType linear_solver = LinearSolverType::kAuto;
+  // Watchdog: full Newton steps allowed to raise the merit, at most this many in a row
+  // without a new best (then back to the best iterate and monotone line search). 0: off.
+  int watchdog_steps = 0;        // (≥ 0)
+  LinearSolverType linear_solver = LinearSolverType::kPreconditioned;
+  // kPreconditioned: GMRES iterations with a reused factor before the tangent is refactored
+  // (in [1, 500]).
+  int max_krylov_iterations = 30;
   bool geometric = true;         // geometric (prestress) terms in the tangent (exact Newton)
   double neighbor_skin = 0.3;    // Verlet skin (d) for contacts forming during a step (> 0)
   // Disks that lose their force-carrying contacts (or form a local mechanism: zero/negative
@@ -105,6 +111,7 @@ struct StepSummary {
   int iterations = 0;                    // Newton iterations, all sub-steps
   int linear_solves = 0;
   int factorizations = 0;                // numeric factorizations (Cholesky + LU)
+  int krylov_iterations = 0;             // GMRES iterations (LinearSolverType::kPreconditioned)
   int symbolic_analyses = 0;
   std::vector<double> residual_history;  // max residual (P·d) after each iteration, all sub-steps
   int n_substeps = 0;                    // accepted sub-steps
@@ -115,6 +122,7 @@ struct StepSummary {
   int n_created = 0;                     // contacts formed during the step (and still closed)
   int n_rattlers_removed = 0;            // disks taken out during the step
   int n_rattlers_rejoined = 0;
+  int n_mechanism_disks = 0;             // disks regularised as local mechanisms (sum over sub-steps)
   Residuals residuals;                   // final equilibrium residuals (DESIGN §2)
   double seconds = 0;
   bool ok() const { return status == Status::kConverged; }
@@ -181,9 +189,11 @@ PathResult FollowStressPath(const State& state, const Vec3& dsig_direction, doub
 // components, the strain-controlled ones held fixed); a failure is a status, not an exception.
 StepResult Polish(const State& state, const QuasistaticOptions& options);
 
-// The same step as an optimisation solved by Ipopt (small systems, a few hundred disks):
-// minimise the incremental potential (normal + tangential springs, work of the stress targets,
-// regularised dissipation μF_N|slip|) with F_N in the dissipation fixed and iterated.
+// The same step as a constrained optimisation solved by Ipopt (small systems, a few hundred
+// disks; cross-check of SolveStep): slip variables per contact, equilibrium equalities, Coulomb
+// cone inequalities, complementarity-gap objective (docs/quasistatic.md, "Ipopt cross-check").
+// options.initial_substeps equal sub-steps, no adaptation; converged only if the residual of
+// the Coulomb formulation and the complementarity residual are both below tol.
 StepResult SolveStepIpopt(const State& state, const StepControl& control, const QuasistaticOptions& options);
 
 }  // namespace granprobe
