@@ -44,6 +44,12 @@ const State& Packing() {
     o.tol = 1e-11;
     const EnthalpyMinimizationSummary sum = MinimizeEnthalpy(*s, o);
     std::printf("  packing: %s\n", sum.BriefReport().c_str());
+    // The minimizer may stop short of 10⁻¹¹: polish the frictionless equilibrium by Newton.
+    QuasistaticOptions po;
+    po.tol = 1e-12;
+    const StepResult polished = Polish(*s, po);
+    std::printf("  polished: %s\n", polished.summary.BriefReport().c_str());
+    if (polished.summary.ok()) *s = polished.state;
     s->params.mu = 0.3;
     for (Contact& c : s->contacts) c.delta = 0.0;
     EvaluateContacts(*s);
@@ -207,7 +213,9 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
 // amplitudes; the solver converges through it and reports the counts.
 TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
   const State& st = Packing();
-  const PathResult r = FollowStressPath(st, Vec3(-1, 0, 0), 2.828e-3, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, Options());
+  // base 10⁻² P (δσ11 down to −0.12 P): the weakest contacts of this small packing open
+  // within these amplitudes whatever the details of its assembly.
+  const PathResult r = FollowStressPath(st, Vec3(-1, 0, 0), 1e-2, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, Options());
   std::printf("%s\n", r.summary.BriefReport().c_str());
   ASSERT_TRUE(r.ok()) << r.summary.FullReport();
   int opened = 0;

@@ -130,8 +130,10 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
 }
 
 // Adds the overlapping pairs of non-rattlers that are not contacts of the system yet, with
-// δ = 0 at x. Returns the number added; `rejoin` receives rattlers touching ≥ min_contacts
-// non-rattlers.
+// δ = 0 at x. Returns the number added; `rejoin` receives rattlers touching any non-rattler
+// (a rattler left overlapping one would load it outside the system: pushing it out is not
+// always possible in a tight cage; in the system it either finds its equilibrium or its
+// contact opens and it leaves again, see PeelRattlers).
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
                       std::vector<int>* rejoin, int min_contacts) {
   std::set<Key> existing;
@@ -155,12 +157,18 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
     ++added;
   }
   for (const auto& [i, count] : rattler_touches)
-    if (count >= min_contacts) rejoin->push_back(i);
+    if (count >= 1) rejoin->push_back(i);
   return added;
 }
 
 // Disks of the system left with fewer than min_contacts active contacts (peeled iteratively).
-std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, int min_contacts) {
+// Hysteresis: a disk that already left and rejoined in this sub-step (flips > 0) is peeled
+// again only when it has no active contact left; with one, it is a local mechanism that the
+// tangent regularisation handles (it either comes to equilibrium or its contact opens).
+// Without it, a disk wedged at the converged point but loose at an intermediate iterate is
+// removed and rejoined until the flip limit leaves it out while it still touches.
+std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, int min_contacts,
+                              const std::vector<int>& flips) {
   const int n = sys.reference().NumDisks();
   std::vector<int> count(n, 0);
   std::vector<std::vector<int>> adj(n);
@@ -173,13 +181,14 @@ std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, i
   }
   std::vector<bool> out = sys.rattler();
   std::vector<int> removed, stack;
+  auto threshold = [&](int i) { return flips[i] > 0 ? 1 : min_contacts; };
   for (int i = 0; i < n; ++i)
-    if (!out[i] && count[i] < min_contacts) out[i] = true, stack.push_back(i), removed.push_back(i);
+    if (!out[i] && count[i] < threshold(i)) out[i] = true, stack.push_back(i), removed.push_back(i);
   while (!stack.empty()) {
     const int i = stack.back();
     stack.pop_back();
     for (int j : adj[i])
-      if (!out[j] && --count[j] < min_contacts) out[j] = true, stack.push_back(j), removed.push_back(j);
+      if (!out[j] && --count[j] < threshold(j)) out[j] = true, stack.push_back(j), removed.push_back(j);
   }
   std::sort(removed.begin(), removed.end());
   return removed;
@@ -211,27 +220,126 @@ struct LinearOutcome {
   std::string message;
 };
 
-// Solves J·dx = rhs. Sticking: Cholesky of sym(J) with iterative refinement on J; sliding (or
-// a refinement that stalls): UMFPACK LU of J.
-LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rhs, bool sliding,
-                          const Eigen::VectorXd& rotation_reg, const QuasistaticOptions& o, LinearSolvers& ls,
+// Right-preconditioned GMRES (no restart) on W·A·dx = W·b, W = diag(w): the residual is
+// measured in the weighted norm of the Newton residual (stress rows scaled by 1/A).
+// `precond` applies M⁻¹ ≈ A⁻¹. Returns the iterations; *converged if |W(b − A dx)| ≤ tol·|W b|.
+template <class Precond>
+int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& w, const Precond& precond, double tol,
+          int max_it, Eigen::VectorXd* x, bool* converged) {
+  const int n = static_cast<int>(b.size());
+  *converged = false;
+  x->setZero(n);
+  const Eigen::VectorXd wb = w.cwiseProduct(b);
+  const double beta = wb.norm();
+  if (beta == 0 || !std::isfinite(beta)) {
+    *converged = beta == 0;
+    return 0;
+  }
+  Eigen::MatrixXd v(n, max_it + 1), z(n, max_it);
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(max_it + 1, max_it);
+  Eigen::VectorXd cs = Eigen::VectorXd::Zero(max_it), sn = Eigen::VectorXd::Zero(max_it);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(max_it + 1);
+  v.col(0) = wb / beta;
+  g[0] = beta;
+  int k = 0;
+  Eigen::VectorXd zk, av;
+  for (; k < max_it; ++k) {
+    if (!precond(Eigen::VectorXd(v.col(k).cwiseQuotient(w)), &zk) || !zk.allFinite()) break;
+    z.col(k) = zk;
+    av = w.cwiseProduct(a * zk);
+    for (int i = 0; i <= k; ++i) {  // modified Gram–Schmidt
+      h(i, k) = v.col(i).dot(av);
+      av -= h(i, k) * v.col(i);
+    }
+    const double hnext = av.norm();
+    h(k + 1, k) = hnext;
+    if (hnext > 0) v.col(k + 1) = av / hnext;
+    for (int i = 0; i < k; ++i) {  // previous Givens rotations
+      const double t = cs[i] * h(i, k) + sn[i] * h(i + 1, k);
+      h(i + 1, k) = -sn[i] * h(i, k) + cs[i] * h(i + 1, k);
+      h(i, k) = t;
+    }
+    const double r = std::hypot(h(k, k), h(k + 1, k));
+    cs[k] = r > 0 ? h(k, k) / r : 1.0;
+    sn[k] = r > 0 ? h(k + 1, k) / r : 0.0;
+    h(k, k) = r;
+    h(k + 1, k) = 0;
+    g[k + 1] = -sn[k] * g[k];
+    g[k] = cs[k] * g[k];
+    if (std::abs(g[k + 1]) <= tol * beta || hnext == 0) {
+      ++k;
+      *converged = std::abs(g[k]) <= tol * beta;
+      break;
+    }
+  }
+  if (k == 0) return 0;
+  const Eigen::VectorXd y =
+      h.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
+  *x = z.leftCols(k) * y;
+  if (!x->allFinite()) {
+    *converged = false;
+    return k;
+  }
+  // The true residual (the recurrence can drift).
+  const double rn = w.cwiseProduct(b - a * *x).norm();
+  *converged = rn <= 10 * tol * beta;
+  return k;
+}
+
+// Solves J·dx = rhs. kAuto / kLu: a fresh factorization at every solve — sticking: Cholesky
+// of sym(J) with iterative refinement on J; sliding (or a refinement that stalls): UMFPACK LU
+// of J. kPreconditioned: GMRES on J with the factor kept in `ls` when it belongs to the same
+// dofs, refactoring (Cholesky or LU as above) only when GMRES does not converge.
+LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rhs, bool sliding, bool mechanisms,
+                          const Eigen::VectorXd& rotation_reg, const Eigen::VectorXd& weights,
+                          const ResidualSystem& sys, const QuasistaticOptions& o, LinearSolvers& ls,
                           Eigen::VectorXd* dx) {
   // With sliding contacts, rolling mechanisms (e.g. counter-rotating rows whose mutual
   // contacts all slide) make the rotation block exactly singular: the moments do not depend
   // on those rotations at first order. A tiny rotational stiffness (10⁻⁸ K_N R²) picks the
   // minimal rotation; elsewhere its effect on the step is of relative order 10⁻⁸/(soft mode).
+  const bool reuse = o.linear_solver == LinearSolverType::kPreconditioned;
   SparseMatrix j = j_exact;
-  if (sliding) {
-    SparseMatrix d(j.rows(), j.cols());
-    std::vector<Eigen::Triplet<double>> t;
+  if (sliding || reuse || mechanisms) {
     for (int k = 0; k < rotation_reg.size(); ++k)
-      if (rotation_reg[k] != 0) t.emplace_back(k, k, rotation_reg[k]);
-    d.setFromTriplets(t.begin(), t.end());
-    j = j_exact + d;
-    j.makeCompressed();
+      if (rotation_reg[k] != 0) j.coeffRef(k, k) += rotation_reg[k];
+    j.makeCompressed();  // (a no-op unless a diagonal entry had to be inserted)
   }
   LinearOutcome out;
+  ls.last_krylov = 0;
+  ls.last_reused = false;
   const double rhs_norm = std::max(rhs.norm(), 1e-300);
+  const int n = static_cast<int>(rhs.size());
+  auto layout_matches = [&] {
+    return ls.factor != LinearSolvers::Factor::kNone && ls.factor_dofs == n && ls.factor_rattlers == sys.rattler() &&
+           ls.factor_stress == sys.load().stress_controlled;
+  };
+  auto apply_factor = [&ls](const Eigen::VectorXd& v, Eigen::VectorXd* z) {
+    if (ls.factor == LinearSolvers::Factor::kLu) return ls.lu.SolveFactorsOnly(v, z);
+    Eigen::MatrixXd out;
+    const bool ok = ls.cholesky.Solve(v, &out);
+    if (ok) *z = out.col(0);
+    return ok;
+  };
+  if (reuse) {
+    const double tol = 1e-9;
+    if (layout_matches() && !ls.force_refactor) {
+      bool conv = false;
+      const int its = Gmres(j, rhs, weights, apply_factor, tol, o.max_krylov_iterations, dx, &conv);
+      ls.krylov_iterations += its;
+      ls.last_krylov = its;
+      if (o.verbosity >= 3) std::fprintf(stderr, "      gmres: %d iterations, %s\n", its, conv ? "converged" : "not converged");
+      if (conv) {
+        ++ls.krylov_solves;
+        ls.last_reused = true;
+        out.ok = true;
+        out.status = FactorStatus::kOk;
+        return out;
+      }
+    }
+    ls.force_refactor = false;
+    ls.Invalidate();
+  }
   const bool try_cholesky = o.linear_solver != LinearSolverType::kLu && !sliding;
   if (try_cholesky) {
     const SparseMatrix s = Symmetric(j);
@@ -247,38 +355,56 @@ LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rh
       return out;
     }
     if (fi.ok()) {
-      Eigen::MatrixXd sol, corr;
-      if (ls.cholesky.Solve(rhs, &sol)) {
-        double last = 1e300;
-        for (int it = 0; it < 8; ++it) {
-          const Eigen::VectorXd res = rhs - j * sol.col(0);
-          const double rn = res.norm();
-          if (rn <= 1e-12 * rhs_norm) break;
-          if (rn > 0.5 * last) break;  // stalls: LU below
-          last = rn;
-          ls.cholesky.Solve(res, &corr);
-          sol += corr;
-        }
-        *dx = sol.col(0);
-        if ((rhs - j * *dx).norm() <= 1e-8 * rhs_norm) {
+      if (reuse) {
+        ls.factor = LinearSolvers::Factor::kCholesky;
+        ls.factor_dofs = n;
+        ls.factor_rattlers = sys.rattler();
+        ls.factor_stress = sys.load().stress_controlled;
+        bool conv = false;
+        const int its = Gmres(j, rhs, weights, apply_factor, 1e-12, 20, dx, &conv);
+        ls.krylov_iterations += its;
+        ls.last_krylov = its;
+        if (conv) {
           out.ok = true;
           out.status = FactorStatus::kOk;
           return out;
+        }
+        ls.Invalidate();
+      } else {
+        Eigen::MatrixXd sol, corr;
+        if (ls.cholesky.Solve(rhs, &sol)) {
+          double last = 1e300;
+          for (int it = 0; it < 8; ++it) {
+            const Eigen::VectorXd res = rhs - j * sol.col(0);
+            const double rn = res.norm();
+            if (rn <= 1e-12 * rhs_norm) break;
+            if (rn > 0.5 * last) break;  // stalls: LU below
+            last = rn;
+            ls.cholesky.Solve(res, &corr);
+            sol += corr;
+          }
+          *dx = sol.col(0);
+          if ((rhs - j * *dx).norm() <= 1e-8 * rhs_norm) {
+            out.ok = true;
+            out.status = FactorStatus::kOk;
+            return out;
+          }
         }
       }
     }
   }
   FactorInfo fi = ls.lu.Factorize(j);
   ++ls.factorizations;
+  SparseMatrix jr;
   if (fi.status == FactorStatus::kSingular) {
     // A rotation (or a disk) whose every contact slides is indeterminate at first order:
     // regularise slightly and let the line search decide.
     out.bad_columns.push_back(fi.column);
     double dmax = 0;
     for (int k = 0; k < j.outerSize(); ++k) dmax = std::max(dmax, std::abs(j.coeff(k, k)));
-    SparseMatrix id(j.rows(), j.cols());
-    id.setIdentity();
-    const SparseMatrix jr = j + (1e-8 * dmax) * id;
+    jr = j;
+    for (int k = 0; k < jr.outerSize(); ++k) jr.coeffRef(k, k) += 1e-8 * dmax;
+    jr.makeCompressed();
     fi = ls.lu.Factorize(jr);
     ++ls.factorizations;
   }
@@ -295,6 +421,12 @@ LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rh
     return out;
   }
   *dx = sol.col(0);
+  if (reuse) {
+    ls.factor = LinearSolvers::Factor::kLu;
+    ls.factor_dofs = n;
+    ls.factor_rattlers = sys.rattler();
+    ls.factor_stress = sys.load().stress_controlled;
+  }
   out.ok = true;
   out.status = FactorStatus::kOk;
   return out;
@@ -304,7 +436,10 @@ LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rh
 
 void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
   // A few passes: push each rattler away from what it overlaps (by the overlap, along n).
-  for (int pass = 0; pass < 20; ++pass) {
+  // Later passes move by a fraction of the summed push, so that a rattler in a tight cage
+  // settles between its neighbours instead of being pushed back and forth.
+  for (int pass = 0; pass < 200; ++pass) {
+    const double relax = pass < 5 ? 1.0 : 0.6;
     bool moved = false;
     const std::vector<PairCandidate> pairs = FindPairs(st.cell, st.s, st.radius, 0.0);
     std::vector<Vec2> push(st.NumDisks(), Vec2::Zero());
@@ -328,7 +463,7 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
     }
     if (!moved) break;
     for (int i = 0; i < st.NumDisks(); ++i)
-      if (push[i] != Vec2::Zero()) st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(push[i]));
+      if (push[i] != Vec2::Zero()) st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(Vec2(relax * push[i])));
   }
   // Contacts of rattlers that no longer overlap are gone; the others re-evaluated.
   std::vector<Contact> kept;
@@ -371,17 +506,30 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   ResidualOptions ro;
   ro.geometric = o.geometric;
   ro.tangential = TangentialLaw::kCoulomb;
+  ro.fixed_pattern = true;
 
   Builder builder(reference, load, rattler_in);
   std::unique_ptr<ResidualSystem> sys = builder.Build();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
   std::vector<int> flips(reference.NumDisks(), 0);  // guards against remove/rejoin cycles
+  // Watchdog (non-monotone) globalisation: full semismooth Newton steps are taken even when
+  // they raise the merit (contacts crossing the Coulomb limit make the first steps of a
+  // sub-step overshoot, and a monotone line search then crawls), up to `watchdog_steps` in a
+  // row without a new best merit; then the iterate returns to the best point and the Armijo
+  // line search takes over for the rest of the sub-step.
+  const int watchdog_steps = o.line_search ? o.watchdog_steps : 0;
+  bool watchdog = watchdog_steps > 0;
+  double best_merit = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd best_x;
+  int free_steps = watchdog_steps;
+  std::map<int, double> mechanism;  // disk → regularisation level (fraction of K_N)
   auto rebuild = [&](const std::vector<int>& remove, const std::vector<int>& join) {
     for (int i : remove) builder.rattler()[i] = true, ++flips[i];
     for (int i : join) builder.rattler()[i] = false, ++flips[i];
     auto next = builder.Build();
     x = MapUnknowns(*sys, x, *next);
     sys = std::move(next);
+    best_merit = std::numeric_limits<double>::infinity();  // the watchdog restarts
   };
 
   Evaluation ev;
@@ -394,8 +542,9 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
     if (o.verbosity >= 2)
-      std::fprintf(stderr, "    newton %d: residual %.3e, sliding %d, active %d\n", it, nm.max, ev.n_sliding,
-                   ev.n_active);
+      std::fprintf(stderr, "    newton %d: residual %.3e, sliding %d, active %d, dofs %d, last solve: %s, %d krylov\n",
+                   it, nm.max, ev.n_sliding, ev.n_active, sys->num_dofs(), ls.last_reused ? "reused" : "factored",
+                   ls.last_krylov);
     if (!std::isfinite(nm.max)) {
       res.status = StepSummary::Status::kFailure;
       res.message = "non-finite residual";
@@ -409,7 +558,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       return res;
     }
     if (o.remove_rattlers) {
-      std::vector<int> peel = PeelRattlers(*sys, ev, min_contacts);
+      std::vector<int> peel = PeelRattlers(*sys, ev, min_contacts, flips);
       peel.erase(std::remove_if(peel.begin(), peel.end(), [&](int i) { return flips[i] >= 3; }), peel.end());
       if (!peel.empty() && structural_changes < 50) {
         ++structural_changes;
@@ -428,6 +577,10 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
         ++structural_changes;
         res.rejoined += static_cast<int>(join.size());
         rebuild({}, join);
+        if (!join.empty()) {  // the contacts the rejoined disks make (new overlaps included)
+          std::vector<int> ignored;
+          if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({}, {});
+        }
         continue;
       }
       converged = true;
@@ -435,26 +588,54 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     if (it == o.max_iterations) break;
 
+    if (watchdog) {
+      if (nm.merit < (1 - 2 * o.armijo) * best_merit) {
+        best_merit = nm.merit;
+        best_x = x;
+        free_steps = watchdog_steps;
+      } else if (free_steps <= 0) {
+        watchdog = false;  // back to the best point, monotone from there
+        x = best_x;
+        continue;
+      }
+    }
     Eigen::VectorXd dx;
     Eigen::VectorXd reg = Eigen::VectorXd::Zero(sys->num_dofs());
     for (int i = 0; i < reference.NumDisks(); ++i)
       if (sys->DiskDof(i, 2) >= 0)
         reg[sys->DiskDof(i, 2)] = 1e-8 * reference.params.kn * reference.radius[i] * reference.radius[i];
-    LinearOutcome lo = SolveLinear(jac, -ev.residual, ev.n_sliding > 0, reg, o, ls, &dx);
+    for (const auto& [i, level] : mechanism) {
+      if (sys->rattler()[i]) continue;
+      for (int c = 0; c < 3; ++c)
+        if (sys->DiskDof(i, c) >= 0)
+          reg[sys->DiskDof(i, c)] += level * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
+    }
+    Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
+    for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
+    LinearOutcome lo =
+        SolveLinear(jac, -ev.residual, ev.n_sliding > 0, !mechanism.empty(), reg, weights, *sys, o, ls, &dx);
     ++res.linear_solves;
     if (!lo.ok) {
       const std::vector<int> disks = DisksOfColumns(*sys, lo.bad_columns);
       const int limit = std::max(3, reference.NumDisks() / 100);
-      if (o.remove_rattlers && !disks.empty() && static_cast<int>(disks.size()) <= limit &&
-          structural_changes < 50) {
-        // A local mechanism: take those disks out (they rejoin if they get wedged again).
-        std::vector<int> remove;
-        for (int i : disks)
-          if (flips[i] < 3) remove.push_back(i);
-        if (!remove.empty()) {
-          ++structural_changes;
-          res.removed += static_cast<int>(remove.size());
-          rebuild(remove, {});
+      if (o.remove_rattlers && !disks.empty() && static_cast<int>(disks.size()) <= limit) {
+        // A local mechanism (a zero or negative pivot on a few disks, typically a disk whose
+        // remaining contacts slide): the disks stay in the system — they touch their
+        // neighbours and carry load, so taking them out would leave those neighbours
+        // unbalanced and make them rejoin at once — and their dofs get a small stiffness in
+        // the tangent only (10⁻⁶ K_N, ×100 each time they fail again, up to 10⁻² K_N) until the
+        // sub-step ends. The residual is unchanged: the equilibrium reached is exact.
+        bool escalated = false;
+        for (int i : disks) {
+          double& level = mechanism[i];
+          if (level == 0) {
+            level = 1e-6, escalated = true;
+          } else if (level < 1e-2) {
+            level *= 100, escalated = true;
+          }
+        }
+        if (escalated) {
+          res.mechanism_disks = static_cast<int>(mechanism.size());
           continue;
         }
       }
@@ -485,9 +666,21 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
         accepted = true;
         break;
       }
+      if (watchdog && ls_it == 0 && free_steps > 0 && std::isfinite(nt.merit)) {
+        --free_steps;
+        x = xt;
+        accepted = true;
+        break;
+      }
       alpha *= 0.5;
     }
     res.iterations = it + 1;
+    if (!accepted && ls.last_reused) {
+      // The direction came from an older factor (GMRES): retry with a fresh factorization,
+      // which also diagnoses a tangent that has become singular or indefinite.
+      ls.force_refactor = true;
+      continue;
+    }
     if (!accepted && nm.max < 2 * o.tol) {
       at_floor = true;
       continue;

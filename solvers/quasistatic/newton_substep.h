@@ -3,6 +3,7 @@
 // Contacts form (neighbour search at converged iterates, δ = 0 from there), open (carry
 // nothing) and disks leave / rejoin the system as rattlers. See docs/quasistatic.md.
 #pragma once
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,18 +15,27 @@
 namespace granprobe::quasistatic {
 
 // The linear solvers reused across iterations and sub-steps (symbolic analyses cached), and
-// an optional preconditioner: the Cholesky factor of a sticking tangent of the same dofs.
+// the factorization reused as a preconditioner (LinearSolverType::kPreconditioned): the last
+// factor computed (Cholesky of sym(J) while every contact sticks, LU of J with sliding),
+// valid for systems with the same dofs (same rattler set and stress-controlled components).
+// Newton systems are solved by GMRES on J preconditioned by it; the tangent is refactored
+// only when GMRES does not reach its tolerance within `max_krylov` iterations.
 struct LinearSolvers {
   CholeskySolver cholesky;
   LuSolver lu;
-  // Preconditioner (LinearSolverType::kPreconditioned): factor of sym(J) of a reference
-  // tangent; valid while the rattler set (the dofs) is unchanged.
-  CholeskySolver preconditioner;
-  std::vector<bool> preconditioner_rattlers;
-  bool preconditioner_valid = false;
-  int preconditioner_uses = 0;
+  // The reusable factor: which solver holds it and the dof layout it belongs to.
+  enum class Factor { kNone, kCholesky, kLu };
+  Factor factor = Factor::kNone;
+  std::vector<bool> factor_rattlers;
+  int factor_dofs = 0;
+  std::array<bool, 3> factor_stress{false, false, false};
+  bool force_refactor = false;  // the next solve refactors (set after a failed line search)
   int factorizations = 0;
-  int gmres_iterations = 0;
+  int krylov_iterations = 0;    // GMRES iterations, all solves
+  int krylov_solves = 0;        // solves that reused an older factor
+  int last_krylov = 0;          // GMRES iterations of the last solve
+  bool last_reused = false;     // the last solve used an older factor
+  void Invalidate() { factor = Factor::kNone; }
 };
 
 struct SubstepResult {
@@ -38,6 +48,7 @@ struct SubstepResult {
   std::vector<double> history;      // max residual / P after each evaluation
   int status_changes = 0;           // reference contacts that changed stick/slide/open, + created
   int removed = 0, rejoined = 0;
+  int mechanism_disks = 0;          // disks regularised as local mechanisms
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
   double residual = 0;              // final max residual / P

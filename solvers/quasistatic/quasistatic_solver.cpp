@@ -99,6 +99,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   StepSummary& s = r.summary;
   const Vec3 sigma_in = StressVec3(start);
   const int factorizations0 = solvers.factorizations;
+  const int krylov0 = solvers.krylov_iterations;
   const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses();
   State cur = start;
   std::vector<bool> rattler = rattler0;
@@ -137,6 +138,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       ++s.n_substeps;
       s.n_rattlers_removed += sub.removed;
       s.n_rattlers_rejoined += sub.rejoined;
+      s.n_mechanism_disks += sub.mechanism_disks;
       MergeSlips(r.slips, sub.slips);
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
     } else {
@@ -167,11 +169,22 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     if (rattler_out) *rattler_out = rattler;
   }
   s.factorizations = solvers.factorizations - factorizations0;
+  s.krylov_iterations = solvers.krylov_iterations - krylov0;
   s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() - analyses0;
   Finish(start, r, t0);
   if (s.ok() && !s.residuals.Below(o.tol)) {
     s.status = StepSummary::Status::kNoConvergence;
-    s.message = "the state-wide equilibrium check failed: " + std::to_string(s.residuals.Max());
+    const int w = s.residuals.worst_disk;
+    int touching = 0, touching_out = 0;
+    for (const Contact& c : r.state.contacts)
+      if (c.fn > 0 && (c.i == w || c.j == w)) {
+        ++touching;
+        const int other = c.i == w ? c.j : c.i;
+        touching_out += (rattler_out && static_cast<int>(rattler_out->size()) > other && (*rattler_out)[other]);
+      }
+    s.message = "the state-wide equilibrium check failed: " + std::to_string(s.residuals.Max()) + " (disk " +
+                std::to_string(w) + ", " + std::to_string(touching) + " loaded contacts, " +
+                std::to_string(touching_out) + " of them with disks the solver took out)";
   }
   return r;
 }
@@ -245,12 +258,14 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.iterations += s.iterations;
     total.linear_solves += s.linear_solves;
     total.factorizations += s.factorizations;
+    total.krylov_iterations += s.krylov_iterations;
     total.symbolic_analyses += s.symbolic_analyses;
     total.residual_history.insert(total.residual_history.end(), s.residual_history.begin(), s.residual_history.end());
     total.n_substeps += s.n_substeps;
     total.n_rejected_substeps += s.n_rejected_substeps;
     total.n_rattlers_removed += s.n_rattlers_removed;
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
+    total.n_mechanism_disks += s.n_mechanism_disks;
     if (!s.ok()) {
       total.status = s.status;
       total.message = "amplitude " + std::to_string(amp) + ": " + s.message;

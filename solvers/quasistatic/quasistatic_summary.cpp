@@ -55,6 +55,9 @@ void QuasistaticOptions::Validate() const {
   Require(grow_after >= 1, Field("grow_after", grow_after, "must be >= 1"));
   Require(easy_iterations >= 1, Field("easy_iterations", easy_iterations, "must be >= 1"));
   Require(max_line_search > 0, Field("max_line_search", max_line_search, "must be > 0"));
+  Require(watchdog_steps >= 0, Field("watchdog_steps", watchdog_steps, "must be >= 0"));
+  Require(max_krylov_iterations >= 1 && max_krylov_iterations <= 500,
+          Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
   Require(armijo > 0 && armijo < 0.5, Field("armijo", armijo, "must be in (0, 0.5)"));
   Require(std::isfinite(neighbor_skin) && neighbor_skin > 0, Field("neighbor_skin", neighbor_skin, "must be > 0"));
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));
@@ -92,11 +95,13 @@ std::string StepSummary::FullReport() const {
   if (!message.empty()) os << "  message: " << message << "\n";
   for (const std::string& w : warnings) os << "  warning: " << w << "\n";
   os << "  Newton iterations: " << iterations << ", linear solves: " << linear_solves
-     << ", factorizations: " << factorizations << ", symbolic analyses: " << symbolic_analyses << "\n";
+     << ", factorizations: " << factorizations << ", symbolic analyses: " << symbolic_analyses
+     << ", GMRES iterations: " << krylov_iterations << "\n";
   os << "  sub-steps: " << n_substeps << " accepted, " << n_rejected_substeps << " rejected\n";
   os << "  contacts: " << n_sliding << " sliding at the end, " << n_slid << " slid, " << n_opened << " opened, "
      << n_created << " created\n";
-  os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined\n";
+  os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined; "
+     << n_mechanism_disks << " mechanism disks regularised\n";
   os << "  residuals: max|F| " << residuals.max_force << ", max|M| " << residuals.max_moment << ", stress error "
      << residuals.max_stress_error << "\n";
   os << "  residual history:";

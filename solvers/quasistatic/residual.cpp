@@ -119,6 +119,53 @@ Vec2 ResidualSystem::Branch(const Eigen::VectorXd& x, const ResidualContact& c) 
   return f * c.branch_ref + Displacement(x, c.j) - Displacement(x, c.i);
 }
 
+const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
+  if (pattern_ && pattern_->num_contacts == contacts_.size()) return *pattern_;
+  auto pat = std::make_shared<Pattern>();
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(contacts_.size() * 81 + 9);
+  auto dofs_of = [&](const ResidualContact& c) {
+    return std::array<int, 9>{DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
+                              DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
+  };
+  for (const ResidualContact& c : contacts_) {
+    const auto dofs = dofs_of(c);
+    for (int q = 0; q < 9; ++q)
+      for (int s = 0; s < 9; ++s)
+        if (dofs[q] >= 0 && dofs[s] >= 0) triplets.emplace_back(dofs[q], dofs[s], 1.0);
+  }
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      if (strain_dof_[a] >= 0 && strain_dof_[b] >= 0) triplets.emplace_back(strain_dof_[a], strain_dof_[b], 1.0);
+  for (int k = 0; k < num_dofs_; ++k) triplets.emplace_back(k, k, 1.0);  // the whole diagonal
+  pat->matrix.resize(num_dofs_, num_dofs_);
+  pat->matrix.setFromTriplets(triplets.begin(), triplets.end());
+  pat->matrix.makeCompressed();
+  const int* outer = pat->matrix.outerIndexPtr();
+  const int* inner = pat->matrix.innerIndexPtr();
+  auto slot = [&](int row, int col) {
+    const int* lo = inner + outer[col];
+    const int* hi = inner + outer[col + 1];
+    const int* it = std::lower_bound(lo, hi, row);
+    return static_cast<int>(it - inner);
+  };
+  pat->slots.assign(contacts_.size() * 81, -1);
+  for (size_t ci = 0; ci < contacts_.size(); ++ci) {
+    const auto dofs = dofs_of(contacts_[ci]);
+    for (int q = 0; q < 9; ++q)
+      for (int s = 0; s < 9; ++s)
+        if (dofs[q] >= 0 && dofs[s] >= 0) pat->slots[81 * ci + 9 * q + s] = slot(dofs[q], dofs[s]);
+  }
+  pat->strain_slots.fill(-1);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      if (strain_dof_[a] >= 0 && strain_dof_[b] >= 0) pat->strain_slots[3 * a + b] = slot(strain_dof_[a], strain_dof_[b]);
+  std::fill_n(pat->matrix.valuePtr(), pat->matrix.nonZeros(), 0.0);
+  pat->num_contacts = contacts_.size();
+  pattern_ = std::move(pat);
+  return *pattern_;
+}
+
 void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,
                               SparseMatrix* jacobian) const {
   const Parameters& p = reference_.params;
@@ -137,8 +184,15 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   out->area = area_ref * det;
   Mat2 stress_sum = Mat2::Zero();  // Σ f ⊗ b
 
+  const bool fixed = jacobian && options.fixed_pattern;
+  const Pattern* pat = fixed ? &FixedPattern() : nullptr;
+  double* values = nullptr;
+  if (fixed) {
+    *jacobian = pat->matrix;  // zeros in the fixed pattern
+    values = jacobian->valuePtr();
+  }
   std::vector<Eigen::Triplet<double>> triplets;
-  if (jacobian) triplets.reserve(contacts_.size() * 81 + 9);
+  if (jacobian && !fixed) triplets.reserve(contacts_.size() * 81 + 9);
 
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
     const ResidualContact& c = contacts_[ci];
@@ -216,6 +270,13 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
       jl.row(6 + a) = (basis[a] * b).transpose() * df;
       if (geometric) jl.row(6 + a) += (basis[a] * f).transpose() * db;
     }
+    if (fixed) {
+      const int* slots = &pat->slots[81 * ci];
+      for (int q = 0; q < 9; ++q)
+        for (int s = 0; s < 9; ++s)
+          if (slots[9 * q + s] >= 0) values[slots[9 * q + s]] += jl(q, s);
+      continue;
+    }
     for (int q = 0; q < 9; ++q) {
       if (dofs[q] < 0) continue;
       for (int s = 0; s < 9; ++s)
@@ -229,10 +290,15 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
     out->residual[strain_dof_[a]] -= out->area * load_.stress_target[a];
     if (jacobian && geometric)
       for (int b = 0; b < 3; ++b)
-        if (strain_dof_[b] >= 0)
-          triplets.emplace_back(strain_dof_[a], strain_dof_[b], -area_ref * load_.stress_target[a] * ddet[b]);
+        if (strain_dof_[b] >= 0) {
+          const double v = -area_ref * load_.stress_target[a] * ddet[b];
+          if (fixed)
+            values[pat->strain_slots[3 * a + b]] += v;
+          else
+            triplets.emplace_back(strain_dof_[a], strain_dof_[b], v);
+        }
   }
-  if (jacobian) {
+  if (jacobian && !fixed) {
     jacobian->resize(num_dofs_, num_dofs_);
     jacobian->setFromTriplets(triplets.begin(), triplets.end());
     jacobian->makeCompressed();

@@ -24,6 +24,7 @@
 // unsymmetric when they slide.
 #pragma once
 #include <array>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -46,6 +47,11 @@ struct ResidualOptions {
   // with n, t frozen (not the derivative of r; the residual itself is unchanged).
   bool geometric = true;
   TangentialLaw tangential = TangentialLaw::kCoulomb;
+  // Jacobian with a fixed sparsity pattern: every contact of the system (open, sticking or
+  // sliding) contributes its full 9×9 block, zeros stored explicitly, so the pattern depends
+  // only on the contact list and the dofs (a solver's symbolic analysis can be reused while
+  // contacts open, close and slide). Assembled into a cached pattern, without sorting.
+  bool fixed_pattern = false;
 };
 
 // The load of one step, per 3-vector component (11, 22, 12).
@@ -107,7 +113,10 @@ class ResidualSystem {
   void SetLoad(const StepLoad& load);
 
   const std::vector<ResidualContact>& contacts() const { return contacts_; }
-  std::vector<ResidualContact>& mutable_contacts() { return contacts_; }
+  std::vector<ResidualContact>& mutable_contacts() {
+    pattern_.reset();
+    return contacts_;
+  }
   // A contact of the reference geometry between i and j with image shift k (δ0 = delta).
   ResidualContact MakeContact(int i, int j, const Int2& k, double delta) const;
 
@@ -135,6 +144,16 @@ class ResidualSystem {
   int num_dofs_ = 0, num_disk_dofs_ = 0, pinned_ = -1;
   std::vector<Vec2> r_ref_;
   std::vector<ResidualContact> contacts_;
+  // ResidualOptions::fixed_pattern: the Jacobian pattern and, per contact, the 81 positions
+  // of its block in the value array (−1 where a dof is absent). Built on first use.
+  struct Pattern {
+    SparseMatrix matrix;
+    std::vector<int> slots;
+    size_t num_contacts = 0;
+    std::array<int, 9> strain_slots{};
+  };
+  const Pattern& FixedPattern() const;
+  mutable std::shared_ptr<Pattern> pattern_;
 };
 
 }  // namespace granprobe

@@ -273,6 +273,18 @@ bool LuSolver::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const {
   return true;
 }
 
+bool LuSolver::SolveFactorsOnly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
+  Impl& m = *impl_;
+  if (!m.numeric || b.rows() != m.matrix.rows()) return false;
+  x->resize(b.rows());
+  double control[UMFPACK_CONTROL];
+  std::copy_n(m.control, UMFPACK_CONTROL, control);
+  control[UMFPACK_IRSTEP] = 0;
+  const int st = umfpack_di_solve(UMFPACK_A, m.matrix.outerIndexPtr(), m.matrix.innerIndexPtr(), m.matrix.valuePtr(),
+                                  x->data(), b.data(), m.numeric, control, m.info);
+  return st == UMFPACK_OK;
+}
+
 // ---------------------------------------------------------------- inertia by LDLᵀ
 
 namespace {

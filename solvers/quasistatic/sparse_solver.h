@@ -76,6 +76,9 @@ class LuSolver {
 
   FactorInfo Factorize(const SparseMatrix& a);
   bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const;
+  // Solves with the factors only (no iterative refinement on A): the cheap application of
+  // the factorization as a preconditioner.
+  bool SolveFactorsOnly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const;
   int analyses() const { return analyses_; }
 
  private:
