@@ -1,24 +1,69 @@
 // Quasistatic engine cost (issue 5, docs/performance.md): one probe direction's full path
 // (12 amplitudes of 2√2·10⁻³ P on σ22, with sliding) on a frictional packing at κ = 10⁴,
 // converged to 10⁻⁹, for N = 1400 and 5600. The packing is a frictionless enthalpy minimum
-// (solvers/minimize) with μ = 0.3 switched on (δ = 0), built once per N outside the timing.
+// (solvers/minimize) with μ = 0.3 switched on (δ = 0), built once per N outside the timing;
+// or, if GRANPROBE_QS_BENCH_STATE names a state file (e.g. a DEM biaxial state of 5600 disks),
+// that state for N = 5600 and its 2×2 periodic tiling (an exact equilibrium) for N = 22400.
+// BM_InvestigationPoint runs every direction of the inplane, outofplane, shear and neutral
+// sets (12 amplitudes each) on one solver (factor reuse across directions).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contacts.h"
+#include "src/io/state_file.h"
+#include "src/protocols/probe_set.h"
 #include "src/protocols/random_gas.h"
 
 namespace granprobe {
 namespace {
 
+// mx × my periodic copies of `st` in the cell h·diag(mx, my) (as bench/moduli_bench.cpp).
+State Tile(const State& st, int mx, int my) {
+  const int n = st.NumDisks();
+  State out = st;
+  Mat2 h = st.cell.h();
+  h.col(0) *= mx;
+  h.col(1) *= my;
+  out.cell = Cell(h);
+  out.reference_cell = out.cell;
+  out.Resize(n * mx * my);
+  out.contacts.clear();
+  auto copy = [&](int a, int b) { return (b * mx + a) * n; };
+  auto floordiv = [](int x, int m) { return (x >= 0 ? x : x - m + 1) / m; };
+  for (int b = 0; b < my; ++b)
+    for (int a = 0; a < mx; ++a) {
+      for (int i = 0; i < n; ++i) {
+        const int k = copy(a, b) + i;
+        out.radius[k] = st.radius[i];
+        out.s[k] = Vec2((st.s[i][0] + a) / mx, (st.s[i][1] + b) / my);
+        out.theta[k] = st.theta[i];
+      }
+      for (Contact c : st.contacts) {
+        const int ax = a + c.k[0], by = b + c.k[1];
+        const int a2 = ax - mx * floordiv(ax, mx), b2 = by - my * floordiv(by, my);
+        c.i += copy(a, b);
+        c.j += copy(a2, b2);
+        c.k = Int2(floordiv(ax, mx), floordiv(by, my));
+        out.contacts.push_back(c);
+      }
+    }
+  return out;
+}
+
 const State& Packing(int n) {
   static std::map<int, std::unique_ptr<State>> cache;
   auto& slot = cache[n];
+  const char* file = std::getenv("GRANPROBE_QS_BENCH_STATE");
+  if (!slot && file && (n == 5600 || n == 22400)) {
+    slot = std::make_unique<State>(n == 5600 ? ReadState(file) : Tile(Packing(5600), 2, 2));
+    return *slot;
+  }
   if (!slot) {
     Parameters p;
     p.kn = p.kt = 1e4;
@@ -58,11 +103,41 @@ void BM_ProbePathSigma22(benchmark::State& bs) {
   }
   bs.counters["iterations"] = r.summary.iterations;
   bs.counters["factorizations"] = r.summary.factorizations;
+  bs.counters["gmres"] = r.summary.krylov_iterations;
   bs.counters["substeps"] = r.summary.n_substeps;
   bs.counters["sliding_end"] = r.summary.n_sliding;
   bs.counters["residual"] = r.summary.residuals.Max();
 }
-BENCHMARK(BM_ProbePathSigma22)->Arg(1400)->Arg(5600)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ProbePathSigma22)->Arg(1400)->Arg(5600)->Arg(22400)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// A whole investigation point: inplane (12) + outofplane (16) + shear (2) + neutral (2)
+// directions, amplitudes 1..12 each, one solver (the input polished once).
+void BM_InvestigationPoint(benchmark::State& bs) {
+  const State& st = Packing(static_cast<int>(bs.range(0)));
+  QuasistaticOptions o;
+  o.tol = 1e-9;
+  o.keep_states = false;
+  const std::vector<double> amps{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+  int ok = 0, total = 0, factorizations = 0, iterations = 0, gmres = 0;
+  for (auto _ : bs) {
+    QuasistaticSolver solver(st, o);
+    for (const char* set : {"inplane", "outofplane", "shear", "neutral"})
+      for (const ProbeDirection& d : MakeProbeSet(set, solver.stress())) {
+        const PathResult r = solver.FollowStressPath(d.unit, 2.828e-3 * st.params.pressure, amps);
+        ++total;
+        ok += r.ok();
+        factorizations += r.summary.factorizations;
+        iterations += r.summary.iterations;
+        gmres += r.summary.krylov_iterations;
+      }
+  }
+  bs.counters["directions"] = total;
+  bs.counters["converged"] = ok;
+  bs.counters["factorizations"] = factorizations;
+  bs.counters["iterations"] = iterations;
+  bs.counters["gmres"] = gmres;
+}
+BENCHMARK(BM_InvestigationPoint)->Arg(1400)->Arg(5600)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // One elastic step (sticking only: a neutral probe of amplitude 1).
 void BM_NeutralStep(benchmark::State& bs) {
