@@ -6,7 +6,7 @@
 //   Path/quasistatic      one direction (α = $GRANPROBE_PROBE_ALPHA, default 90°: σ22 up),
 //                         12 amplitudes, tol 10⁻⁹, sliding included
 //   Path/dem_tol1e-4      the same path, tuned explicit engine (target jump + overdamped cell,
-//   Path/dem_tol1e-9      drag 0.2), equilibrium to 10⁻⁴ / 10⁻⁹ at every amplitude
+//   Path/dem_tol1e-8/-9   drag 0.2), equilibrium to 10⁻⁴ / 10⁻⁸ / 10⁻⁹ at every amplitude
 //   Point/quasistatic     a whole investigation point: inplane + outofplane + shear + neutral
 //   Scaling/N             the quasistatic path on 2×2 and 4×4 periodic tilings of the state
 //                         (an exact equilibrium of the larger cell), and DEM to 10⁻⁴ on 2×2
@@ -127,7 +127,13 @@ void Report(benchmark::State& bs, const PathResult& p, double seconds) {
     for (const ContactSlip& c : r.slips) sliding += std::abs(c.slip) > 1e-3 * r.deps.norm();
   }
   bs.counters["sliding_k12"] = sliding;
-  if (!p.ok()) bs.SkipWithError(("path failed: " + p.summary.message).c_str());
+  if (!p.ok()) {
+    // The residual history of the failed segment (DEM: every 10 steps), log-sampled.
+    const auto& h = p.summary.residual_history;
+    for (size_t i = 1; i <= h.size(); i *= 2) std::fprintf(stderr, "  check %zu: residual %.3e\n", i, h[i - 1]);
+    if (!h.empty()) std::fprintf(stderr, "  check %zu: residual %.3e\n", h.size(), h.back());
+    bs.SkipWithError(("path failed: " + p.summary.message).c_str());
+  }
 }
 
 void BM_PathQuasistatic(benchmark::State& bs, const State& st, int tile) {
@@ -195,6 +201,7 @@ void Register() {
   };
   reg("Path/quasistatic", [st](benchmark::State& bs) { BM_PathQuasistatic(bs, *st, 1); });
   reg("Path/dem_tol1e-4", [st](benchmark::State& bs) { BM_PathDem(bs, *st, 1, 1e-4); });
+  reg("Path/dem_tol1e-8", [st](benchmark::State& bs) { BM_PathDem(bs, *st, 1, 1e-8); });
   reg("Path/dem_tol1e-9", [st](benchmark::State& bs) { BM_PathDem(bs, *st, 1, 1e-9); });
   reg("Point/quasistatic", [st](benchmark::State& bs) { BM_Point(bs, *st); });
   for (int tile : {2, 4}) {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <utility>
 
@@ -178,10 +179,11 @@ PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, d
     }
     const bool finite = engine.Observe().stress.allFinite();
     result.summary.status = finite ? StepSummary::Status::kNoConvergence : StepSummary::Status::kFailure;
-    result.summary.message = "amplitude " + std::to_string(amp) + ": " +
-                             (finite ? "step budget of " + std::to_string(options.max_steps) +
-                                           " exhausted, residual " + std::to_string(last)
-                                     : std::string("non-finite stress"));
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "amplitude %g: step budget of %lld exhausted, residual %.3g (tol %.3g)", amp,
+                  static_cast<long long>(options.max_steps), last, options.tol);
+    result.summary.message = finite ? std::string(buf) : "amplitude " + std::to_string(amp) + ": non-finite stress";
+    result.summary.residual_history = std::move(sum.residual_history);  // every check_every steps
     break;
   }
   if (result.summary.ok()) {
