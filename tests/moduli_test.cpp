@@ -92,13 +92,20 @@ INSTANTIATE_TEST_SUITE_P(Lattices, AnalyticLattice,
 // A frictionless jammed packing by enthalpy minimization (issue 4), then friction switched on
 // with δ = 0 (the start of the biaxial test): an equilibrium of the frictional model. Null if
 // the minimizer is not available in this build (the tests using it are then skipped).
-const State* Packing() {
-  static const std::unique_ptr<State> st = []() -> std::unique_ptr<State> {
+// The 400-disk packing (rectangular cell, σ12 ≠ 0 free), or with free_shear its σ = P·I twin.
+const State* Packing(bool free_shear = false) {
+  static std::unique_ptr<State> cache[2];
+  static bool made[2] = {false, false};
+  if (made[free_shear]) return cache[free_shear].get();
+  made[free_shear] = true;
+  cache[free_shear] = [free_shear]() -> std::unique_ptr<State> {
     Parameters p = Params(1e3, 1e3);
     p.mu = 0.0;
     auto s = std::make_unique<State>(testing::RandomGas(400, 0.4, 5, p));
     try {
-      const MinimizeAssemblySummary sum = AssembleByMinimization(*s, MinimizeAssemblyOptions{});
+      MinimizeAssemblyOptions mo;
+      mo.free_shear = free_shear;
+      const MinimizeAssemblySummary sum = AssembleByMinimization(*s, mo);
       std::printf("  packing: %s\n", sum.BriefReport().c_str());
     } catch (const InputError& e) {
       std::printf("  packing unavailable: %s\n", e.what());
@@ -109,14 +116,17 @@ const State* Packing() {
     EvaluateContacts(*s);
     return s;
   }();
-  return st.get();
+  return cache[free_shear].get();
 }
 #define REQUIRE_PACKING()                                                  \
   if (!Packing()) GTEST_SKIP() << "enthalpy minimization (issue 4) unavailable"; \
   const State& st = *Packing()
 
 TEST(Moduli, DisorderedPackingSymmetricPositiveDefiniteBelowVoigt) {
-  REQUIRE_PACKING();
+  // σ = P·I exactly (σ12 = 0 too): with an isotropic prestress and F_T = 0 the geometric
+  // tangent is symmetric, checked below (an anisotropic prestress makes dσ/dε unsymmetric).
+  if (!Packing(true)) GTEST_SKIP() << "enthalpy minimization (issue 4) unavailable";
+  const State& st = *Packing(true);
   ModuliOptions material;
   material.geometric = false;
   const ModuliSummary sg = ComputeModuli(st, ModuliOptions{});

@@ -134,7 +134,10 @@ TEST(QuasistaticIpopt, SlidingProbeAgreesWithNewton) {
   ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
   EXPECT_EQ(newton.summary.n_substeps, 1);
   EXPECT_GT(newton.summary.n_sliding, 0);
-  EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
+  // Newton may take a disk out (its contacts carry nothing) or form a contact that Ipopt's
+  // fixed rattler set keeps out; only those force-free contacts may be counted differently.
+  EXPECT_LE(std::abs(ipopt.summary.n_sliding - newton.summary.n_sliding),
+            newton.summary.n_created + newton.summary.n_rattlers_removed);
   ExpectAgreement(st, newton, ipopt, 1e-6);
 }
 
@@ -170,7 +173,10 @@ TEST(QuasistaticIpopt, UnloadingProbeWithOpeningContactsAgreesWithNewton) {
   EXPECT_EQ(newton.summary.n_substeps, 1);
   EXPECT_GT(ipopt.summary.n_opened, 0);
   EXPECT_EQ(ipopt.summary.n_opened, newton.summary.n_opened);
-  EXPECT_EQ(ipopt.summary.n_sliding, newton.summary.n_sliding);
+  // Newton may take a disk out (its contacts carry nothing) or form a contact that Ipopt's
+  // fixed rattler set keeps out; only those force-free contacts may be counted differently.
+  EXPECT_LE(std::abs(ipopt.summary.n_sliding - newton.summary.n_sliding),
+            newton.summary.n_created + newton.summary.n_rattlers_removed);
   ExpectAgreement(st, newton, ipopt, 1e-6);
 }
 

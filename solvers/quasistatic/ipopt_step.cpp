@@ -208,7 +208,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   const double strain = sys.Strain(x).norm();
   if (strain > o.max_strain) {
     out.status = StepSummary::Status::kLoadLimit;
-    out.message = "the cell strain runs away (|eps| = " + std::to_string(strain) + " > max_strain)";
+    out.message = "the cell strain runs away (|eps| = " + FormatNumber(strain) + " > max_strain)";
     return out;
   }
   out.state = sys.ApplySolution(x, coulomb);
@@ -289,7 +289,7 @@ StepResult SolveStepIpopt(const State& state, const StepControl& control, const 
     s.n_slid = static_cast<int>(result.slips.size());
     if (!s.residuals.Below(options.tol)) {
       s.status = StepSummary::Status::kNoConvergence;
-      s.message += "; the state-wide equilibrium check failed: " + std::to_string(s.residuals.Max());
+      s.message += "; the state-wide equilibrium check failed: " + FormatNumber(s.residuals.Max());
     }
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -1,3 +1,4 @@
+#include "src/model/error.h"
 #include "solvers/quasistatic/newton_substep.h"
 
 #include <algorithm>
@@ -554,7 +555,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     res.max_strain = std::max(res.max_strain, strain_norm);
     if (strain_norm > o.max_strain) {
       res.status = StepSummary::Status::kLoadLimit;
-      res.message = "the cell strain runs away (|eps| = " + std::to_string(strain_norm) + " > max_strain)";
+      res.message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
       return res;
     }
     if (o.remove_rattlers) {
@@ -696,7 +697,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   if (!converged) {
     res.status = StepSummary::Status::kNoConvergence;
     res.message = "no convergence in " + std::to_string(o.max_iterations) + " iterations (residual " +
-                  std::to_string(res.residual) + ")";
+                  FormatNumber(res.residual) + ")";
     return res;
   }
 

@@ -159,7 +159,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     }
     if (s.n_substeps + s.n_rejected_substeps >= o.max_substeps && t < 1.0) {
       s.status = StepSummary::Status::kNoConvergence;
-      s.message = "sub-step budget exhausted at load fraction " + std::to_string(t);
+      s.message = "sub-step budget exhausted at load fraction " + FormatNumber(t);
       break;
     }
   }
@@ -182,7 +182,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         const int other = c.i == w ? c.j : c.i;
         touching_out += (rattler_out && static_cast<int>(rattler_out->size()) > other && (*rattler_out)[other]);
       }
-    s.message = "the state-wide equilibrium check failed: " + std::to_string(s.residuals.Max()) + " (disk " +
+    s.message = "the state-wide equilibrium check failed: " + FormatNumber(s.residuals.Max()) + " (disk " +
                 std::to_string(w) + ", " + std::to_string(touching) + " loaded contacts, " +
                 std::to_string(touching_out) + " of them with disks the solver took out)";
   }
@@ -235,7 +235,7 @@ StepResult QuasistaticSolver::SolveStep(const StepControl& control) {
 
 PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double base, const std::vector<double>& amplitudes) {
   Require(direction.allFinite() && direction.norm() > 0, "FollowStressPath: the direction must be finite and non-zero");
-  Require(std::isfinite(base) && base > 0, "FollowStressPath: base = " + std::to_string(base) + ": must be > 0");
+  Require(std::isfinite(base) && base > 0, "FollowStressPath: base = " + FormatNumber(base) + ": must be > 0");
   Require(!amplitudes.empty(), "FollowStressPath: no amplitudes");
   for (size_t k = 0; k < amplitudes.size(); ++k)
     Require(std::isfinite(amplitudes[k]) && amplitudes[k] > 0 && (k == 0 || amplitudes[k] > amplitudes[k - 1]),
@@ -268,7 +268,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.n_mechanism_disks += s.n_mechanism_disks;
     if (!s.ok()) {
       total.status = s.status;
-      total.message = "amplitude " + std::to_string(amp) + ": " + s.message;
+      total.message = "amplitude " + FormatNumber(amp) + ": " + s.message;
       break;
     }
     MergeSlips(slips, seg.slips);

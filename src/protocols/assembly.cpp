@@ -11,7 +11,7 @@ namespace granprobe {
 void AssemblyOptions::Validate() const {
   Require(n > 0, "assemble: n = " + std::to_string(n) + ": must be > 0");
   Require(std::isfinite(kappa) && kappa > 0, "assemble: kappa = " + std::to_string(kappa) + ": must be > 0");
-  Require(std::isfinite(tol) && tol > 0, "assemble: tol = " + std::to_string(tol) + ": must be > 0");
+  Require(std::isfinite(tol) && tol > 0, "assemble: tol = " + FormatNumber(tol) + ": must be > 0");
   Require(gas_solid_fraction > 0 && gas_solid_fraction <= 0.5,
           "assemble: gas_solid_fraction must be in (0, 0.5]");
   Require(max_steps > 0, "assemble: max_steps must be > 0");

@@ -87,15 +87,15 @@ const std::vector<std::string>& BiaxialCurveColumns() {
 }
 
 void BiaxialOptions::Validate() const {
-  Require(std::isfinite(mu) && mu >= 0, "biaxial: mu = " + std::to_string(mu) + ": must be >= 0");
+  Require(std::isfinite(mu) && mu >= 0, "biaxial: mu = " + FormatNumber(mu) + ": must be >= 0");
   Require(!stops.empty(), "biaxial: stops: at least one stop is required");
   for (size_t k = 0; k < stops.size(); ++k) {
     Require(std::isfinite(stops[k]) && stops[k] > 1.0,
-            "biaxial: stops: " + std::to_string(stops[k]) + " must be > 1 (a ratio sigma22/sigma11)");
+            "biaxial: stops: " + FormatNumber(stops[k]) + " must be > 1 (a ratio sigma22/sigma11)");
     Require(k == 0 || stops[k] > stops[k - 1], "biaxial: stops must be strictly increasing");
   }
   Require(std::isfinite(inertia) && inertia > 0, "biaxial: inertia = " + std::to_string(inertia) + ": must be > 0");
-  Require(std::isfinite(tol) && tol > 0, "biaxial: tol = " + std::to_string(tol) + ": must be > 0");
+  Require(std::isfinite(tol) && tol > 0, "biaxial: tol = " + FormatNumber(tol) + ": must be > 0");
   Require(std::isfinite(curve_strain) && curve_strain > 0, "biaxial: curve_strain must be > 0");
   Require(max_loading_steps > 0 && max_stop_steps > 0, "biaxial: step budgets must be > 0");
 }

@@ -24,7 +24,7 @@ Vec2 Rot90(const Vec2& n) { return Vec2(-n[1], n[0]); }
 }  // namespace
 
 void DemProbeOptions::Validate() const {
-  Require(std::isfinite(tol) && tol > 0, "DemProbeOptions::tol = " + std::to_string(tol) + ": must be > 0");
+  Require(std::isfinite(tol) && tol > 0, "DemProbeOptions::tol = " + FormatNumber(tol) + ": must be > 0");
   Require(ramp_steps >= 0, "DemProbeOptions::ramp_steps = " + std::to_string(ramp_steps) + ": must be >= 0");
   Require(check_every > 0, "DemProbeOptions::check_every = " + std::to_string(check_every) + ": must be > 0");
   Require(max_steps > 0, "DemProbeOptions::max_steps = " + std::to_string(max_steps) + ": must be > 0");
@@ -97,7 +97,7 @@ PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, d
   options.Validate();
   Require(dsig_direction.allFinite() && dsig_direction.norm() > 0,
           "FollowStressPathDem: the direction must be finite and non-zero");
-  Require(std::isfinite(base) && base > 0, "FollowStressPathDem: base = " + std::to_string(base) + ": must be > 0");
+  Require(std::isfinite(base) && base > 0, "FollowStressPathDem: base = " + FormatNumber(base) + ": must be > 0");
   for (size_t a = 0; a < amplitudes.size(); ++a)
     Require(std::isfinite(amplitudes[a]) && amplitudes[a] > 0 && (a == 0 || amplitudes[a] > amplitudes[a - 1]),
             "FollowStressPathDem: amplitudes must be positive and increasing");
@@ -172,7 +172,7 @@ PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, d
       rec.summary.status = StepSummary::Status::kConverged;
       rec.summary.iterations = static_cast<int>(std::min<std::int64_t>(steps, 2'000'000'000));
       rec.summary.seconds = Seconds(t0);
-      rec.summary.message = "equilibrium to " + std::to_string(options.tol) + " after " + std::to_string(steps) +
+      rec.summary.message = "equilibrium to " + FormatNumber(options.tol) + " after " + std::to_string(steps) +
                             " steps";
       t_prev = amp;
       continue;
@@ -182,7 +182,7 @@ PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, d
     char buf[160];
     std::snprintf(buf, sizeof buf, "amplitude %g: step budget of %lld exhausted, residual %.3g (tol %.3g)", amp,
                   static_cast<long long>(options.max_steps), last, options.tol);
-    result.summary.message = finite ? std::string(buf) : "amplitude " + std::to_string(amp) + ": non-finite stress";
+    result.summary.message = finite ? std::string(buf) : "amplitude " + FormatNumber(amp) + ": non-finite stress";
     result.summary.residual_history = std::move(sum.residual_history);  // every check_every steps
     break;
   }

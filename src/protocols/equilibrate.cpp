@@ -8,7 +8,7 @@
 namespace granprobe {
 
 void EquilibrateOptions::Validate() const {
-  Require(std::isfinite(tol) && tol > 0, "equilibrate: tol = " + std::to_string(tol) + ": must be > 0");
+  Require(std::isfinite(tol) && tol > 0, "equilibrate: tol = " + FormatNumber(tol) + ": must be > 0");
   Require(max_steps > 0, "equilibrate: max_steps = " + std::to_string(max_steps) + ": must be > 0");
   if (stress) {
     for (double s : *stress) Require(std::isfinite(s), "equilibrate: stress target is not finite");

@@ -86,7 +86,7 @@ PathResult IpoptPath(const State& s0, const Vec3& sigma0, const Vec3& unit, cons
     out.summary.iterations += r.summary.iterations;
     if (!r.summary.ok()) {
       out.summary.status = r.summary.status;
-      out.summary.message = "amplitude " + std::to_string(amp) + ": " + r.summary.message;
+      out.summary.message = "amplitude " + FormatNumber(amp) + ": " + r.summary.message;
       out.summary.residuals = r.summary.residuals;
       break;
     }
@@ -127,8 +127,8 @@ double ProbeOptions::Tolerance() const {
 }
 
 void ProbeOptions::Validate() const {
-  Require(std::isfinite(base) && base > 0, "ProbeOptions::base = " + std::to_string(base) + ": must be > 0");
-  Require(std::isfinite(tol) && tol >= 0, "ProbeOptions::tol = " + std::to_string(tol) + ": must be >= 0");
+  Require(std::isfinite(base) && base > 0, "ProbeOptions::base = " + FormatNumber(base) + ": must be > 0");
+  Require(std::isfinite(tol) && tol >= 0, "ProbeOptions::tol = " + FormatNumber(tol) + ": must be >= 0");
   Require(!amplitudes.empty(), "ProbeOptions::amplitudes: empty");
   for (size_t a = 0; a < amplitudes.size(); ++a)
     Require(std::isfinite(amplitudes[a]) && amplitudes[a] > 0 && (a == 0 || amplitudes[a] > amplitudes[a - 1]),
