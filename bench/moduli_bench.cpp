@@ -18,6 +18,7 @@
 #include "solvers/minimize/enthalpy_assembly.h"
 #include "src/analysis/moduli.h"
 #include "src/io/state_file.h"
+#include "src/model/tiling.h"
 #include "src/model/contacts.h"
 #include "src/protocols/random_gas.h"
 
@@ -25,38 +26,6 @@ namespace {
 
 using namespace granprobe;
 
-// mx × my periodic copies of `st` in the cell h·diag(mx, my).
-State Tile(const State& st, int mx, int my) {
-  const int n = st.NumDisks();
-  State out = st;
-  Mat2 h = st.cell.h();
-  h.col(0) *= mx;
-  h.col(1) *= my;
-  out.cell = Cell(h);
-  out.reference_cell = out.cell;
-  out.Resize(n * mx * my);
-  out.contacts.clear();
-  auto copy = [&](int a, int b) { return (b * mx + a) * n; };
-  auto floordiv = [](int x, int m) { return (x >= 0 ? x : x - m + 1) / m; };
-  for (int b = 0; b < my; ++b)
-    for (int a = 0; a < mx; ++a) {
-      for (int i = 0; i < n; ++i) {
-        const int k = copy(a, b) + i;
-        out.radius[k] = st.radius[i];
-        out.s[k] = Vec2((st.s[i][0] + a) / mx, (st.s[i][1] + b) / my);
-        out.theta[k] = st.theta[i];
-      }
-      for (Contact c : st.contacts) {
-        const int ax = a + c.k[0], by = b + c.k[1];
-        const int a2 = ax - mx * floordiv(ax, mx), b2 = by - my * floordiv(by, my);
-        c.i += copy(a, b);
-        c.j += copy(a2, b2);
-        c.k = Int2(floordiv(ax, mx), floordiv(by, my));
-        out.contacts.push_back(c);
-      }
-    }
-  return out;
-}
 
 const State& Packing(int n) {
   static std::map<int, State> cache;
@@ -64,7 +33,7 @@ const State& Packing(int n) {
   if (it != cache.end()) return it->second;
   if (n == 22400 || n == 89600) {
     const int m = n == 22400 ? 2 : 4;
-    State tiled = Tile(Packing(5600), m, m);
+    State tiled = TileState(Packing(5600), m, m);
     return cache.emplace(n, std::move(tiled)).first->second;
   }
   const char* env = std::getenv("GRANPROBE_BENCH_DIR");

@@ -26,6 +26,7 @@
 
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/io/state_file.h"
+#include "src/model/tiling.h"
 #include "src/model/contacts.h"
 #include "src/model/observables.h"
 #include "src/protocols/dem_probe.h"
@@ -42,40 +43,6 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// mx × my periodic copies of `st` in the cell h·diag(mx, my) (as bench/moduli_bench.cpp).
-State Tile(const State& st, int mx, int my) {
-  const int n = st.NumDisks();
-  State out = st;
-  Mat2 h = st.cell.h();
-  h.col(0) *= mx;
-  h.col(1) *= my;
-  out.cell = Cell(h);
-  out.reference_cell = out.cell;
-  out.Resize(n * mx * my);
-  out.contacts.clear();
-  out.extra.clear();
-  auto copy = [&](int a, int b) { return (b * mx + a) * n; };
-  auto floordiv = [](int x, int m) { return (x >= 0 ? x : x - m + 1) / m; };
-  for (int b = 0; b < my; ++b)
-    for (int a = 0; a < mx; ++a) {
-      for (int i = 0; i < n; ++i) {
-        const int k = copy(a, b) + i;
-        out.radius[k] = st.radius[i];
-        out.s[k] = Vec2((st.s[i][0] + a) / mx, (st.s[i][1] + b) / my);
-        out.theta[k] = st.theta[i];
-      }
-      for (Contact c : st.contacts) {
-        const int ax = a + c.k[0], by = b + c.k[1];
-        const int a2 = ax - mx * floordiv(ax, mx), b2 = by - my * floordiv(by, my);
-        c.i += copy(a, b);
-        c.j += copy(a2, b2);
-        c.k = Int2(floordiv(ax, mx), floordiv(by, my));
-        out.contacts.push_back(c);
-      }
-    }
-  EvaluateContacts(out);
-  return out;
-}
 
 // The polished input (nullptr + message if unavailable).
 const State* Input(std::string* why) {
@@ -137,7 +104,7 @@ void Report(benchmark::State& bs, const PathResult& p, double seconds) {
 }
 
 void BM_PathQuasistatic(benchmark::State& bs, const State& st, int tile) {
-  const State big = tile > 1 ? Tile(st, tile, tile) : st;
+  const State big = tile > 1 ? TileState(st, tile, tile) : st;
   for (auto _ : bs) {
     QuasistaticOptions q;
     q.tol = 1e-9;
@@ -152,7 +119,7 @@ void BM_PathQuasistatic(benchmark::State& bs, const State& st, int tile) {
 }
 
 void BM_PathDem(benchmark::State& bs, const State& st, int tile, double tol) {
-  const State big = tile > 1 ? Tile(st, tile, tile) : st;
+  const State big = tile > 1 ? TileState(st, tile, tile) : st;
   for (auto _ : bs) {
     DemProbeOptions o;
     o.tol = tol;

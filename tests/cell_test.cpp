@@ -7,6 +7,7 @@
 #include "src/model/contacts.h"
 #include "src/model/neighbors.h"
 #include "src/model/observables.h"
+#include "src/model/tiling.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
@@ -108,6 +109,41 @@ TEST(Rattlers, LooseDiskIsRattler) {
   const auto rattler = FindRattlers(st);
   EXPECT_TRUE(rattler[7]);
   EXPECT_EQ(ComputeCoordination(st, rattler).n_rattlers, 1);
+}
+
+}  // namespace
+}  // namespace granprobe
+
+namespace granprobe {
+namespace {
+
+TEST(Tiling, TiledPackingKeepsStressContactsAndEquilibrium) {
+  Parameters p;
+  p.mu = 0.3;
+  // A sheared, perturbed lattice: non-trivial image shifts and tangential history.
+  State st = testing::HexagonalLattice(6, 6, 0.5, 2e-3, p);
+  for (int i = 0; i < st.NumDisks(); ++i) st.s[i] += Vec2(1e-4 * std::sin(i), 1e-4 * std::cos(3 * i));
+  RefreshContacts(st);
+  for (size_t c = 0; c < st.contacts.size(); ++c) st.contacts[c].delta = 1e-6 * std::sin(c);
+  EvaluateContacts(st);
+  const State big = TileState(st, 3, 2);
+  ASSERT_EQ(big.NumDisks(), 6 * st.NumDisks());
+  ASSERT_EQ(big.contacts.size(), 6 * st.contacts.size());
+  // Every tiled contact has the same branch vector as its original.
+  for (size_t c = 0; c < big.contacts.size(); ++c) {
+    const Contact& o = st.contacts[c % st.contacts.size()];
+    EXPECT_NEAR((big.Branch(big.contacts[c]) - st.Branch(o)).norm(), 0.0, 1e-12) << "contact " << c;
+    EXPECT_EQ(big.contacts[c].delta, o.delta);
+  }
+  // Same stress, and each disk feels the load of its original.
+  EXPECT_NEAR((StressVec3(big) - StressVec3(st)).norm(), 0.0, 1e-10 * StressVec3(st).norm());
+  const DiskLoads a = ComputeDiskLoads(st), b = ComputeDiskLoads(big);
+  for (int k = 0; k < big.NumDisks(); ++k)
+    ASSERT_NEAR((b.force[k] - a.force[k % st.NumDisks()]).norm(), 0.0, 1e-9) << "disk " << k;
+  // The tiling's contacts are exactly the overlaps of its geometry.
+  State refreshed = big;
+  RefreshContacts(refreshed);
+  EXPECT_EQ(refreshed.contacts.size(), big.contacts.size());
 }
 
 }  // namespace
