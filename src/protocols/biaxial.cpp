@@ -40,21 +40,6 @@ std::vector<double> Row(const Observation& o, int phase) {
   return r;
 }
 
-Observation ObserveState(const State& st) {
-  Observation o;
-  o.step = st.step;
-  o.time = st.time;
-  o.stress = StressVec3(st);
-  o.strain = StrainVec3(st.cell, st.reference_cell);
-  o.n_disks = st.NumDisks();
-  for (const Contact& c : st.contacts) {
-    if (c.fn <= 0) continue;
-    ++o.n_contacts;
-    o.n_sliding += c.sliding;
-  }
-  return o;
-}
-
 std::vector<std::vector<double>> Unflatten(const std::vector<double>& flat) {
   std::vector<std::vector<double>> rows;
   for (size_t k = 0; k + kNCols <= flat.size(); k += kNCols)

@@ -3,8 +3,25 @@
 #include <cstdio>
 
 #include "src/model/error.h"
+#include "src/model/observables.h"
 
 namespace granprobe {
+
+Observation ObserveState(const State& st, double residual) {
+  Observation o;
+  o.step = st.step;
+  o.time = st.time;
+  o.stress = StressVec3(st);
+  o.strain = StrainVec3(st.cell, st.reference_cell);
+  o.n_disks = st.NumDisks();
+  for (const Contact& c : st.contacts) {
+    if (c.fn <= 0) continue;
+    ++o.n_contacts;
+    o.n_sliding += c.sliding;
+  }
+  o.residual = residual;
+  return o;
+}
 
 void AdvanceOptions::Validate() const {
   Require(max_steps > 0, "AdvanceOptions::max_steps = " + std::to_string(max_steps) + ": must be > 0");

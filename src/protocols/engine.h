@@ -26,6 +26,10 @@ struct Observation {
   double StressRatio() const { return stress[1] / stress[0]; }  // σ22/σ11
 };
 
+// The observation of a static state: elastic stress and strain, contact and sliding counts
+// (no kinetic energy). `residual` as in Observation::residual.
+Observation ObserveState(const State& state, double residual = -1);
+
 struct StopRule {
   // > 0: stop when the static configuration is in equilibrium (ComputeResiduals, DESIGN §2).
   double equilibrium_tol = 0;

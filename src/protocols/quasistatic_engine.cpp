@@ -10,22 +10,6 @@ namespace granprobe {
 
 namespace {
 
-Observation Observe(const State& st, double residual) {
-  Observation o;
-  o.step = st.step;
-  o.time = st.time;
-  o.stress = StressVec3(st);
-  o.strain = StrainVec3(st.cell, st.reference_cell);
-  o.n_disks = st.NumDisks();
-  for (const Contact& c : st.contacts) {
-    if (c.fn <= 0) continue;
-    ++o.n_contacts;
-    o.n_sliding += c.sliding;
-  }
-  o.residual = residual;
-  return o;
-}
-
 AdvanceSummary::Status ToAdvance(StepSummary::Status s) {
   switch (s) {
     case StepSummary::Status::kConverged: return AdvanceSummary::Status::kConverged;
@@ -65,7 +49,7 @@ AdvanceSummary QuasistaticEngine::Advance(State& state, const StopRule& rule, co
     out.status = status;
     out.message = message;
     out.residuals = ComputeResiduals(state, FindRattlers(state));
-    out.last = Observe(state, out.residuals.Max());
+    out.last = ObserveState(state, out.residuals.Max());
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
   };
@@ -80,8 +64,8 @@ AdvanceSummary QuasistaticEngine::Advance(State& state, const StopRule& rule, co
     state.control = control;
     state.step += iterations;
     out.steps = iterations;
-    if (adv.observer) adv.observer(Observe(state, r.summary.residuals.Max()));
-    if (rule.until && !rule.until(Observe(state, r.summary.residuals.Max())))
+    if (adv.observer) adv.observer(ObserveState(state, r.summary.residuals.Max()));
+    if (rule.until && !rule.until(ObserveState(state, r.summary.residuals.Max())))
       return finish(AdvanceSummary::Status::kNoConvergence, "equilibrium reached but the stop condition does not hold");
     return finish(AdvanceSummary::Status::kConverged, "quasistatic: " + r.summary.BriefReport());
   }
@@ -121,7 +105,7 @@ AdvanceSummary QuasistaticEngine::Advance(State& state, const StopRule& rule, co
       State trial = r.state;
       trial.step = state.step + 1;
       trial.time = state.time + dt;
-      if (rule.until(Observe(trial, r.summary.residuals.Max()))) {
+      if (rule.until(ObserveState(trial, r.summary.residuals.Max()))) {
         dt *= 0.5;
         continue;
       }
@@ -133,7 +117,7 @@ AdvanceSummary QuasistaticEngine::Advance(State& state, const StopRule& rule, co
     state.step = step + 1;
     state.time = time + dt;
     ++out.steps;
-    const Observation obs = Observe(state, r.summary.residuals.Max());
+    const Observation obs = ObserveState(state, r.summary.residuals.Max());
     if (adv.observer) adv.observer(obs);
     if (rule.until(obs)) return finish(AdvanceSummary::Status::kConverged, "");
     if (r.summary.iterations <= 3 * o.easy_iterations) dt = std::min(dt * 1.5, dt_max);
