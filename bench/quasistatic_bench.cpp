@@ -90,6 +90,7 @@ void BM_ProbePathSigma22(benchmark::State& bs) {
   QuasistaticOptions o;
   o.tol = 1e-9;
   o.keep_states = false;
+  o.predictor = std::getenv("GRANPROBE_QS_BENCH_NO_PREDICTOR") == nullptr;  // A/B of the predictor
   const std::vector<double> amps{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
   PathResult r;
   for (auto _ : bs) {

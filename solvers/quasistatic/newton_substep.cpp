@@ -500,7 +500,7 @@ int NegativePivots(const State& reference, const std::vector<bool>& rattler, con
 }
 
 SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
-                           const QuasistaticOptions& o, LinearSolvers& ls) {
+                           const QuasistaticOptions& o, LinearSolvers& ls, const SubstepGuess& guess) {
   SubstepResult res;
   const double pressure = reference.params.pressure;
   const int min_contacts = reference.params.mu > 0 ? 2 : 3;
@@ -535,6 +535,34 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
 
   Evaluation ev;
   SparseMatrix jac;
+  if (guess.previous && static_cast<int>(guess.previous->du.size()) == reference.NumDisks()) {
+    // Predictor: the previous sub-step's increment, scaled; kept only if it beats x = 0.
+    const SubstepResult& p = *guess.previous;
+    const int pin = sys->pinned_disk();
+    const Vec2 shift = pin >= 0 ? p.du[pin] : Vec2::Zero();
+    Eigen::VectorXd y = Eigen::VectorXd::Zero(sys->num_dofs());
+    for (int i = 0; i < reference.NumDisks(); ++i) {
+      if (sys->rattler()[i]) continue;
+      const Vec2 u = guess.scale * (p.du[i] - shift);
+      for (int c = 0; c < 2; ++c)
+        if (sys->DiskDof(i, c) >= 0) y[sys->DiskDof(i, c)] = u[c];
+      if (sys->DiskDof(i, 2) >= 0) y[sys->DiskDof(i, 2)] = guess.scale * p.dtheta[i];
+    }
+    for (int a = 0; a < 3; ++a)
+      if (sys->StrainDof(a) >= 0) y[sys->StrainDof(a)] = guess.scale * p.dstrain[a];
+    Evaluation e0, e1;
+    sys->Evaluate(x, ro, &e0, nullptr);
+    sys->Evaluate(y, ro, &e1, nullptr);
+    const Norms n0 = Measure(*sys, e0, pressure), n1 = Measure(*sys, e1, pressure);
+    if (o.verbosity >= 2)
+      std::fprintf(stderr, "    predictor (scale %.3g): merit %.3e (max %.3e, sliding %d) vs affine %.3e (max %.3e, sliding %d)\n",
+                   guess.scale, n1.merit, n1.max, e1.n_sliding, n0.merit, n0.max, e0.n_sliding);
+    // The max residual, not the merit: the prediction puts the contacts that will slide
+    // near their Coulomb limit, which the merit (dominated by those kinks) punishes although
+    // Newton converges faster from there; on the 5600-disk probe path, the merit rule never
+    // chose the prediction, and taking it always cost more iterations.
+    if (n1.max < n0.max) x = y;
+  }
   int structural_changes = 0;
   bool converged = false;
   bool at_floor = false;  // the line search stalled at a residual below 2·tol (rounding floor)
@@ -734,6 +762,14 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
   }
   res.status_changes = changes;
+  res.du.assign(reference.NumDisks(), Vec2::Zero());
+  res.dtheta.assign(reference.NumDisks(), 0.0);
+  for (int i = 0; i < reference.NumDisks(); ++i) {
+    if (sys->rattler()[i]) continue;
+    res.du[i] = sys->Displacement(x, i);
+    res.dtheta[i] = sys->Rotation(x, i);
+  }
+  res.dstrain = sys->Strain(x);
   res.state = sys->ApplySolution(x, ro);
   res.rattler = builder.rattler();
   SeparateRattlers(res.state, res.rattler);

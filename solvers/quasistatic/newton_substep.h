@@ -52,11 +52,24 @@ struct SubstepResult {
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
   double residual = 0;              // final max residual / P
+  // The solution increment of this sub-step per disk (rattlers zero) and the strain ε⃗: the
+  // predictor of the next sub-step (SubstepGuess).
+  std::vector<Vec2> du;
+  std::vector<double> dtheta;
+  Vec3 dstrain = Vec3::Zero();
+};
+
+// A predicted start for Newton: `scale` times the increment of a previous sub-step (same
+// load direction). Used only if its max residual is below that of the affine start (x = 0).
+struct SubstepGuess {
+  const SubstepResult* previous = nullptr;
+  double scale = 1.0;
 };
 
 // Solves the step from `reference` (its rattlers `rattler`) to `load`.
 SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,
-                           const QuasistaticOptions& options, LinearSolvers& solvers);
+                           const QuasistaticOptions& options, LinearSolvers& solvers,
+                           const SubstepGuess& guess = {});
 
 // Inertia diagnosis of sym(J) at the reference under `load` (Coulomb tangent): negative pivots.
 int NegativePivots(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,

@@ -84,6 +84,11 @@ struct QuasistaticSolver::Impl {
   Vec3 stress0 = Vec3::Zero();
   std::vector<std::string> warnings;
   quasistatic::LinearSolvers solvers;
+  // The predictor (options.predictor): the increment of the last converged sub-step and its
+  // load increment (stress targets in P, imposed strains × K_N).
+  quasistatic::SubstepResult last;
+  Eigen::Matrix<double, 6, 1> last_load = Eigen::Matrix<double, 6, 1>::Zero();
+  bool last_valid = false;
 
   // A step from `start` (rattlers `rattler0`) under `control`, adaptively sub-stepped.
   StepResult Step(const State& start, const std::vector<bool>& rattler0, const StepControl& control,
@@ -121,7 +126,22 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       else
         load.strain[a] = (t1 - t) * control.strain[a];
     }
-    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers);
+    Eigen::Matrix<double, 6, 1> inc = Eigen::Matrix<double, 6, 1>::Zero();
+    {
+      const Vec3 sig_cur = StressVec3(cur);
+      for (int a = 0; a < 3; ++a)
+        inc[a] = load.stress_controlled[a] ? load.stress_target[a] - sig_cur[a] : 0.0,
+        inc[3 + a] = load.stress_controlled[a] ? 0.0 : load.strain[a] * cur.params.kn;
+    }
+    quasistatic::SubstepGuess guess;
+    if (o.predictor && last_valid) {
+      const double n0 = last_load.norm(), n1 = inc.norm();
+      if (n0 > 0 && n1 > 0 && last_load.dot(inc) > 0.99 * n0 * n1) {
+        guess.previous = &last;
+        guess.scale = n1 / n0;
+      }
+    }
+    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
@@ -140,6 +160,11 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       s.n_rattlers_rejoined += sub.rejoined;
       s.n_mechanism_disks += sub.mechanism_disks;
       MergeSlips(r.slips, sub.slips);
+      last.du = std::move(sub.du);
+      last.dtheta = std::move(sub.dtheta);
+      last.dstrain = sub.dstrain;
+      last_load = inc;
+      last_valid = true;
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
     } else {
       easy = 0;
@@ -212,6 +237,7 @@ QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOption
       c.stress_target[a] = c.stress_controlled[a] ? state.control.value[a] : 0.0;
     }
     std::vector<bool> r;
+    m.last_valid = false;
     StepResult p = m.Step(state, m.rattler, c, &r);
     Require(p.summary.ok(), std::string("quasistatic: ") + buf + "; polishing failed: " + p.summary.BriefReport());
     m.warnings.push_back(std::string(buf) + "; polished first (" + p.summary.BriefReport() + ")");
@@ -228,6 +254,7 @@ Vec3 QuasistaticSolver::stress() const { return impl_->stress0; }
 const std::vector<std::string>& QuasistaticSolver::warnings() const { return impl_->warnings; }
 
 StepResult QuasistaticSolver::SolveStep(const StepControl& control) {
+  impl_->last_valid = false;
   StepResult r = impl_->Step(impl_->input, impl_->rattler, control, nullptr);
   r.summary.warnings.insert(r.summary.warnings.begin(), impl_->warnings.begin(), impl_->warnings.end());
   return r;
@@ -250,6 +277,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
   State cur = m.input;
   std::vector<bool> rattler = m.rattler;
   std::vector<ContactSlip> slips;
+  m.last_valid = false;
   for (double amp : amplitudes) {
     const Vec3 dsig = amp * base * unit;
     std::vector<bool> next_rattler;

@@ -69,6 +69,10 @@ struct QuasistaticOptions {
   // Watchdog: full Newton steps allowed to raise the merit, at most this many in a row
   // without a new best (then back to the best iterate and monotone line search). 0: off.
   int watchdog_steps = 0;        // (≥ 0)
+  // Predictor: each sub-step's Newton starts from the previous sub-step's increment (of the
+  // same step, or of the previous amplitude of a path), scaled to the load increment, when
+  // the load moves in the same direction and the prediction has a lower max residual than x = 0.
+  bool predictor = true;
   LinearSolverType linear_solver = LinearSolverType::kPreconditioned;
   // kPreconditioned: GMRES iterations with a reused factor before the tangent is refactored
   // (in [1, 500]).
