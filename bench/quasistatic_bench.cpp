@@ -15,6 +15,7 @@
 
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
+#include "src/model/tiling.h"
 #include "src/model/contacts.h"
 #include "src/io/state_file.h"
 #include "src/protocols/probe_set.h"
@@ -23,45 +24,13 @@
 namespace granprobe {
 namespace {
 
-// mx × my periodic copies of `st` in the cell h·diag(mx, my) (as bench/moduli_bench.cpp).
-State Tile(const State& st, int mx, int my) {
-  const int n = st.NumDisks();
-  State out = st;
-  Mat2 h = st.cell.h();
-  h.col(0) *= mx;
-  h.col(1) *= my;
-  out.cell = Cell(h);
-  out.reference_cell = out.cell;
-  out.Resize(n * mx * my);
-  out.contacts.clear();
-  auto copy = [&](int a, int b) { return (b * mx + a) * n; };
-  auto floordiv = [](int x, int m) { return (x >= 0 ? x : x - m + 1) / m; };
-  for (int b = 0; b < my; ++b)
-    for (int a = 0; a < mx; ++a) {
-      for (int i = 0; i < n; ++i) {
-        const int k = copy(a, b) + i;
-        out.radius[k] = st.radius[i];
-        out.s[k] = Vec2((st.s[i][0] + a) / mx, (st.s[i][1] + b) / my);
-        out.theta[k] = st.theta[i];
-      }
-      for (Contact c : st.contacts) {
-        const int ax = a + c.k[0], by = b + c.k[1];
-        const int a2 = ax - mx * floordiv(ax, mx), b2 = by - my * floordiv(by, my);
-        c.i += copy(a, b);
-        c.j += copy(a2, b2);
-        c.k = Int2(floordiv(ax, mx), floordiv(by, my));
-        out.contacts.push_back(c);
-      }
-    }
-  return out;
-}
 
 const State& Packing(int n) {
   static std::map<int, std::unique_ptr<State>> cache;
   auto& slot = cache[n];
   const char* file = std::getenv("GRANPROBE_QS_BENCH_STATE");
   if (!slot && file && (n == 5600 || n == 22400)) {
-    slot = std::make_unique<State>(n == 5600 ? ReadState(file) : Tile(Packing(5600), 2, 2));
+    slot = std::make_unique<State>(n == 5600 ? ReadState(file) : TileState(Packing(5600), 2, 2));
     return *slot;
   }
   if (!slot) {
