@@ -11,7 +11,6 @@
 #include "src/io/atomic_file.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
-#include "src/protocols/quasistatic_engine.h"
 #include "src/protocols/biaxial.h"
 
 namespace granprobe::cli {
@@ -54,10 +53,7 @@ void WriteCurve(const std::filesystem::path& path, const std::vector<std::vector
 void RunBiaxialCommand(BiaxialArgs& a) {
   a.options.stops = ParseList(a.stops, "--stops");
   a.options.Validate();
-  // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
-  std::unique_ptr<Engine> engine = a.engine.engine == "quasistatic"
-                                       ? std::unique_ptr<Engine>(std::make_unique<QuasistaticEngine>())
-                                       : MakeEngine(a.engine);
+  std::unique_ptr<Engine> engine = MakeEngine(a.engine, /*allow_quasistatic=*/true);
   const bool resume = !a.engine.resume.empty();
   State st = ReadState(resume ? a.engine.resume : a.input);
   const std::filesystem::path dir(a.output);

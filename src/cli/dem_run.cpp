@@ -6,6 +6,7 @@
 #include "solvers/dem/dem_solver.h"
 #include "src/cli/progress.h"
 #include "src/io/state_file.h"
+#include "src/protocols/quasistatic_engine.h"
 #include "src/model/error.h"
 
 namespace granprobe::cli {
@@ -31,8 +32,11 @@ void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
   cmd.add_flag("--quiet", a.quiet, "no progress on stderr");
 }
 
-std::unique_ptr<Engine> MakeEngine(const EngineArgs& a) {
-  Require(a.engine == "dem", "--engine " + a.engine + ": unknown engine for this command (expected dem or quasistatic; assemble runs on dem only)");
+std::unique_ptr<Engine> MakeEngine(const EngineArgs& a, bool allow_quasistatic) {
+  // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
+  if (allow_quasistatic && a.engine == "quasistatic") return std::make_unique<QuasistaticEngine>();
+  Require(a.engine == "dem", "--engine " + a.engine + ": unknown engine for this command (expected " +
+                                 (allow_quasistatic ? "dem or quasistatic)" : "dem)"));
   Require(a.checkpoint_every >= 0, "--checkpoint-every must be >= 0");
   DemSolverOptions o = a.dem;
   // The loading phases share the numerical settings, without the relaxation drag.

@@ -26,7 +26,8 @@ struct EngineArgs {
 void AddEngineOptions(CLI::App& cmd, EngineArgs& args);
 
 // Validates the options and builds the engine (InputError on an unknown engine).
-std::unique_ptr<Engine> MakeEngine(const EngineArgs& args);
+// The engine named by --engine: dem, or quasistatic where the command allows it.
+std::unique_ptr<Engine> MakeEngine(const EngineArgs& args, bool allow_quasistatic = false);
 
 // Observer printing progress: the fraction is (σ22/σ11 − 1)/(final_ratio − 1) when
 // final_ratio > 1 (biaxial), else the log-progress of the residual towards tol.

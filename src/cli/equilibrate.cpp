@@ -8,7 +8,6 @@
 #include "src/cli/dem_run.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
-#include "src/protocols/quasistatic_engine.h"
 #include "src/protocols/equilibrate.h"
 
 namespace granprobe::cli {
@@ -27,10 +26,7 @@ struct EquilibrateArgs {
 void RunEquilibrate(EquilibrateArgs& a) {
   if (!a.stress.empty()) a.options.stress = ParseTriple(a.stress, "--stress");
   a.options.Validate();
-  // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
-  std::unique_ptr<Engine> engine = a.engine.engine == "quasistatic"
-                                       ? std::unique_ptr<Engine>(std::make_unique<QuasistaticEngine>())
-                                       : MakeEngine(a.engine);
+  std::unique_ptr<Engine> engine = MakeEngine(a.engine, /*allow_quasistatic=*/true);
   const bool resume = !a.engine.resume.empty();
   State st = ReadState(resume ? a.engine.resume : a.input);
   const std::string ckpt = a.engine.checkpoint.empty() ? a.output + ".checkpoint.h5" : a.engine.checkpoint;
