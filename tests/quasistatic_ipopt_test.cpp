@@ -13,42 +13,11 @@
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
+#include "tests/quasistatic_fixture.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
 namespace {
-
-Parameters Params(double kn, double mu) {
-  Parameters p;
-  p.kn = p.kt = kn;
-  p.mu = mu;
-  return p;
-}
-
-// Same fixture as quasistatic_solver_test: a frictionless packing by enthalpy minimization
-// (250 disks, κ = 10³), then μ = 0.3 with δ = 0.
-const State& Packing() {
-  static const std::unique_ptr<State> st = [] {
-    auto s = std::make_unique<State>(testing::RandomGas(250, 0.4, 7, Params(1e3, 0.0)));
-    EnthalpyMinimizationOptions o;
-    o.tol = 1e-11;
-    const EnthalpyMinimizationSummary sum = MinimizeEnthalpy(*s, o);
-    std::printf("  packing: %s\n", sum.BriefReport().c_str());
-    s->params.mu = 0.3;
-    for (Contact& c : s->contacts) c.delta = 0.0;
-    EvaluateContacts(*s);
-    return s;
-  }();
-  return *st;
-}
-
-State Lattice(double kn, double overlap) {
-  State st = testing::HexagonalLattice(6, 6, 0.5, overlap, Params(kn, 0.3));
-  EvaluateContacts(st);
-  const Vec3 s = StressVec3(st);
-  st.control = st.control.WithStress({s[0], s[1], s[2]});
-  return st;
-}
 
 // Newton in one sub-step (the implicit step the Ipopt formulation solves): no status halving.
 QuasistaticOptions Options(double tol) {
@@ -108,7 +77,7 @@ void ExpectAgreement(const State& in, const StepResult& newton, const StepResult
 
 // (a) Sticking: a neutral probe δσ⃗ ∝ σ⃗₀ on the δ = 0 packing slides nothing.
 TEST(QuasistaticIpopt, StickingProbeAgreesWithNewton) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) * (1 + 2 * 2.828e-3);
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
@@ -124,7 +93,7 @@ TEST(QuasistaticIpopt, StickingProbeAgreesWithNewton) {
 
 // (b) Sliding: a deviatoric probe (σ11 − 0.01 P, σ22 + 0.01 P) makes contacts slide.
 TEST(QuasistaticIpopt, SlidingProbeAgreesWithNewton) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(-0.01, 0.01, 0.0);
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
@@ -144,7 +113,7 @@ TEST(QuasistaticIpopt, SlidingProbeAgreesWithNewton) {
 // A larger deviatoric probe (3·10⁻² P, the order of the 12th amplitude of a probe set): many
 // more contacts slide, and the sliding sets must coincide.
 TEST(QuasistaticIpopt, LargerDeviatoricProbeAgreesWithNewton) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(0.03, -0.03, 0.02);
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
@@ -162,7 +131,7 @@ TEST(QuasistaticIpopt, LargerDeviatoricProbeAgreesWithNewton) {
 
 // Unloading σ11: weak contacts open during the step (the contact set is not that of the input).
 TEST(QuasistaticIpopt, UnloadingProbeWithOpeningContactsAgreesWithNewton) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(-0.05, 0.0, 0.0);
   const QuasistaticOptions o = Options(1e-10);
   const StepResult newton = SolveStep(st, StressStep(target), o);
@@ -182,7 +151,7 @@ TEST(QuasistaticIpopt, UnloadingProbeWithOpeningContactsAgreesWithNewton) {
 
 // Bad input: a state out of equilibrium is refused under InputPolicy::kRefuse.
 TEST(QuasistaticIpopt, NonEquilibratedInputIsRefused) {
-  State st = Packing();
+  State st = testing::QsPacking();
   st.s[FindRattlers(st)[0] ? 1 : 0] += Vec2(1e-4, 0);
   EvaluateContacts(st);
   QuasistaticOptions o = Options(1e-10);
@@ -194,7 +163,7 @@ TEST(QuasistaticIpopt, NonEquilibratedInputIsRefused) {
 // quasistatic_solver_test): mean slip of the horizontal contacts 1.5·(a·e − μF_N/K_T).
 TEST(QuasistaticIpopt, LatticeContactPastTheCoulombLimitSlipsAnalytically) {
   const double kn = 1e5;
-  const State st = Lattice(kn, 1e-5);
+  const State st = testing::QsLattice(kn, 1e-5);
   const double mu = st.params.mu;
   const double fn = st.contacts[0].fn;
   const double a = st.Branch(st.contacts[0]).norm();

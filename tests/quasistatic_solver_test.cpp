@@ -14,49 +14,11 @@
 #include "src/analysis/moduli.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
+#include "tests/quasistatic_fixture.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
 namespace {
-
-Parameters Params(double kn, double mu) {
-  Parameters p;
-  p.kn = p.kt = kn;
-  p.mu = mu;
-  return p;
-}
-
-// Hexagonal lattice of equal disks (d = 1) with K_T = K_N, friction on, δ = 0, control =
-// its own (isotropic) stress: an exact equilibrium.
-State Lattice(double kn, double overlap, int nx = 6, int ny = 6) {
-  State st = testing::HexagonalLattice(nx, ny, 0.5, overlap, Params(kn, 0.3));
-  EvaluateContacts(st);
-  const Vec3 s = StressVec3(st);
-  st.control = st.control.WithStress({s[0], s[1], s[2]});
-  return st;
-}
-
-// A frictionless packing by enthalpy minimization (κ = 10³), then μ = 0.3 with δ = 0.
-const State& Packing() {
-  static const std::unique_ptr<State> st = [] {
-    auto s = std::make_unique<State>(testing::RandomGas(250, 0.4, 7, Params(1e3, 0.0)));
-    EnthalpyMinimizationOptions o;
-    o.tol = 1e-11;
-    const EnthalpyMinimizationSummary sum = MinimizeEnthalpy(*s, o);
-    std::printf("  packing: %s\n", sum.BriefReport().c_str());
-    // The minimizer may stop short of 10⁻¹¹: polish the frictionless equilibrium by Newton.
-    QuasistaticOptions po;
-    po.tol = 1e-12;
-    const StepResult polished = Polish(*s, po);
-    std::printf("  polished: %s\n", polished.summary.BriefReport().c_str());
-    if (polished.summary.ok()) *s = polished.state;
-    s->params.mu = 0.3;
-    for (Contact& c : s->contacts) c.delta = 0.0;
-    EvaluateContacts(*s);
-    return s;
-  }();
-  return *st;
-}
 
 // tol = 10⁻¹⁰ on the κ = 10³ packing; 10⁻⁹ (the default) on the κ = 10⁵ lattices, whose
 // rounding floor K_N·ε_machine·d·(contacts) is ~10⁻¹⁰.
@@ -71,7 +33,7 @@ QuasistaticOptions Options(double tol = 1e-10) {
 // δε3 = δσ3/(2·C33), C33 = (√3/4)(K_N + K_T) (DESIGN §3; prestress terms O(P/K_N)).
 TEST(QuasistaticLattice, ElasticShearBelowMuP) {
   const double kn = 1e5;
-  const State st = Lattice(kn, 1e-5);
+  const State st = testing::QsLattice(kn, 1e-5);
   const double p = StressVec3(st)[0];
   const double tau = 0.5 * st.params.mu * p;
   const Vec3 target = StressVec3(st) + Vec3(0, 0, std::sqrt(2.0) * tau);
@@ -97,7 +59,7 @@ TEST(QuasistaticLattice, ElasticShearBelowMuP) {
 // reaches |F_T| = μF_N, at τ ≈ 0.44P.
 TEST(QuasistaticLattice, SlidingBeyondMuPHalvesTheShearStiffness) {
   const double kn = 1e5;
-  const State st = Lattice(kn, 1e-5);
+  const State st = testing::QsLattice(kn, 1e-5);
   const double p = StressVec3(st)[0], mu = st.params.mu;
   for (double tau : {0.33 * p, 0.4 * p}) {
     const Vec3 target = StressVec3(st) + Vec3(0, 0, std::sqrt(2.0) * tau);
@@ -133,7 +95,7 @@ TEST(QuasistaticLattice, SlidingBeyondMuPHalvesTheShearStiffness) {
 // the family whose normal force drops by (√3/2)K_N·a·e slides as well (a·e ≈ 1.92 μF_N/K_T).
 TEST(QuasistaticLattice, SingleContactPastTheCoulombLimitSlipsAnalytically) {
   const double kn = 1e5;
-  const State st = Lattice(kn, 1e-5);
+  const State st = testing::QsLattice(kn, 1e-5);
   const double mu = st.params.mu;
   const double fn = st.contacts[0].fn;
   const double a = st.Branch(st.contacts[0]).norm();
@@ -166,7 +128,7 @@ TEST(QuasistaticLattice, SingleContactPastTheCoulombLimitSlipsAnalytically) {
 // ---------------------------------------------------------------- disordered packing
 
 TEST(QuasistaticPacking, InputIsEquilibriumOfTheFrictionalModel) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Residuals res = ComputeResiduals(st, FindRattlers(st));
   std::printf("input residual %.3g\n", res.Max());
   ASSERT_LT(res.Max(), 1e-10);
@@ -175,7 +137,7 @@ TEST(QuasistaticPacking, InputIsEquilibriumOfTheFrictionalModel) {
 // A neutral probe δσ⃗ ∝ σ⃗₀ on a state with δ = 0 everywhere: a proportional, isotropic load
 // of a frictionless equilibrium: no contact slides.
 TEST(QuasistaticPacking, NeutralProbeProducesNoSliding) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 s0 = StressVec3(st);
   const PathResult r = FollowStressPath(st, s0, 2.828e-3, {1, 2, 3, 4}, Options());
   std::printf("%s\n", r.summary.BriefReport().c_str());
@@ -193,7 +155,7 @@ TEST(QuasistaticPacking, NeutralProbeProducesNoSliding) {
 // Sub-step refinement does not change the result beyond tolerance (deviatoric probe, with
 // sliding contacts).
 TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(-0.01, 0.01, 0.0);
   QuasistaticOptions coarse = Options(), fine = Options();
   fine.initial_substeps = 16;
@@ -212,7 +174,7 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
 // Unloading part of the network (σ11 decreased): weak contacts open within the first
 // amplitudes; the solver converges through it and reports the counts.
 TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
-  const State& st = Packing();
+  const State& st = testing::QsPacking();
   // base 10⁻² P (δσ11 down to −0.12 P): the weakest contacts of this small packing open
   // within these amplitudes whatever the details of its assembly.
   const PathResult r = FollowStressPath(st, Vec3(-1, 0, 0), 1e-2, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, Options());
@@ -233,7 +195,7 @@ TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
 }
 
 TEST(QuasistaticPacking, NonEquilibratedInputIsRefusedOrPolished) {
-  State st = Packing();
+  State st = testing::QsPacking();
   // Disturb: move one backbone disk by 10⁻⁴ d.
   const std::vector<bool> rat = FindRattlers(st);
   int i = 0;
@@ -262,7 +224,7 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   o = QuasistaticOptions{};
   o.armijo = 0.7;
   EXPECT_THROW(o.Validate(), InputError);
-  const State st = Lattice(1e4, 1e-4, 4, 4);
+  const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);
   EXPECT_THROW(solver.FollowStressPath(Vec3(NAN, 0, 0), 1e-3, {1}), InputError);
