@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "src/io/parse.h"
 #include "src/model/error.h"
 
 namespace granprobe::cli {
@@ -22,19 +23,7 @@ std::vector<double> ParseList(const std::string& text, const std::string& what) 
   std::vector<double> out;
   std::stringstream ss(text);
   std::string item;
-  while (std::getline(ss, item, ',')) {
-    size_t pos = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &pos);
-    } catch (...) {
-      throw InputError(what + ": cannot parse '" + item + "' as a number");
-    }
-    while (pos < item.size() && std::isspace(static_cast<unsigned char>(item[pos]))) ++pos;
-    Require(pos == item.size(), what + ": cannot parse '" + item + "' as a number");
-    Require(std::isfinite(x), what + ": '" + item + "' is not finite");
-    out.push_back(x);
-  }
+  while (std::getline(ss, item, ',')) out.push_back(ParseNumber(item, what));
   Require(!out.empty(), what + ": empty list");
   return out;
 }

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "src/io/parse.h"
 #include "src/model/error.h"
 
 namespace granprobe {
@@ -21,32 +22,6 @@ std::string AngleLabel(int degrees, const char* suffix) {
 Vec3 InPlane(double degrees) {
   const double a = degrees * std::numbers::pi / 180.0;
   return Vec3(std::cos(a), std::sin(a), 0.0);
-}
-
-double ParseNumber(const std::string& item, const std::string& where) {
-  size_t pos = 0;
-  double x = 0;
-  try {
-    x = std::stod(item, &pos);
-  } catch (...) {
-    throw InputError(where + ": cannot parse '" + item + "' as a number");
-  }
-  while (pos < item.size() && std::isspace(static_cast<unsigned char>(item[pos]))) ++pos;
-  Require(pos == item.size(), where + ": cannot parse '" + item + "' as a number");
-  Require(std::isfinite(x), where + ": '" + item + "' is not finite");
-  return x;
-}
-
-std::vector<std::string> Split(const std::string& line, char sep) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, sep)) {
-    const auto b = item.find_first_not_of(" \t\r");
-    const auto e = item.find_last_not_of(" \t\r");
-    out.push_back(b == std::string::npos ? "" : item.substr(b, e - b + 1));
-  }
-  return out;
 }
 
 }  // namespace
@@ -93,7 +68,7 @@ std::vector<ProbeDirection> ReadDirectionsFile(const std::string& path) {
   Require(static_cast<bool>(in), "cannot open directions file: " + path);
   std::string line;
   Require(static_cast<bool>(std::getline(in, line)), path + ": empty directions file");
-  const auto header = Split(line, ',');
+  const auto header = SplitFields(line, ',');
   int c1 = -1, c2 = -1, c3 = -1, cl = -1;
   for (int c = 0; c < static_cast<int>(header.size()); ++c) {
     if (header[c] == "dsig1") c1 = c;
@@ -106,7 +81,7 @@ std::vector<ProbeDirection> ReadDirectionsFile(const std::string& path) {
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::string where = path + ":" + std::to_string(lineno);
-    const auto f = Split(line, ',');
+    const auto f = SplitFields(line, ',');
     Require(f.size() == header.size(), where + ": expected " + std::to_string(header.size()) +
                                            " columns, got " + std::to_string(f.size()));
     const Vec3 d(ParseNumber(f[c1], where), ParseNumber(f[c2], where), ParseNumber(f[c3], where));
@@ -121,7 +96,7 @@ std::vector<double> ParseAmplitudes(const std::string& text) {
   const std::string where = "amplitudes '" + text + "'";
   std::vector<double> out;
   if (text.find(':') != std::string::npos) {
-    const auto f = Split(text, ':');
+    const auto f = SplitFields(text, ':');
     Require(f.size() == 2 || f.size() == 3, where + ": expected a:b or a:b:step");
     const double a = ParseNumber(f[0], where), b = ParseNumber(f[1], where);
     const double step = f.size() == 3 ? ParseNumber(f[2], where) : 1.0;
@@ -129,7 +104,7 @@ std::vector<double> ParseAmplitudes(const std::string& text) {
     Require((b - a) / step < 1e5, where + ": too many amplitudes");
     for (int i = 0; a + i * step <= b * (1 + 1e-12); ++i) out.push_back(a + i * step);
   } else {
-    for (const auto& item : Split(text, ',')) out.push_back(ParseNumber(item, where));
+    for (const auto& item : SplitFields(text, ',')) out.push_back(ParseNumber(item, where));
   }
   Require(!out.empty(), where + ": empty");
   for (size_t i = 0; i < out.size(); ++i) {
