@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "src/model/contact_law.h"
+#include "src/model/contacts.h"
 #include "src/model/error.h"
 #include "src/model/neighbors.h"
 
@@ -308,26 +309,11 @@ State DemEngine::ExportState() const {
     c.delta = p.delta;
     c.fn = NormalForce(g.overlap, params_.kn);
     c.ft = -params_.kt * p.delta;
-    c.sliding = params_.mu > 0 && std::abs(c.ft) >= params_.mu * c.fn * (1.0 - 1e-9);
+    c.sliding = AtCoulombLimit(c.ft, c.fn, params_.mu);
     st.contacts.push_back(c);
   }
   // Positions wrapped into [0,1)² (a no-op right after a rebuild), image shifts adjusted.
-  {
-    std::vector<Int2> shift(n_);
-    for (int i = 0; i < n_; ++i) {
-      for (int a = 0; a < 2; ++a) {
-        double f = std::floor(st.s[i][a]);
-        double x = st.s[i][a] - f;
-        if (x >= 1.0) {
-          x = 0.0;
-          f += 1.0;
-        }
-        st.s[i][a] = x;
-        shift[i][a] = static_cast<int>(f);
-      }
-    }
-    for (Contact& c : st.contacts) c.k += shift[c.j] - shift[c.i];
-  }
+  WrapPositions(st);
   st.cell_rate = rate_;
   st.control = control_;
   st.time = time_;

@@ -338,18 +338,11 @@ State ResidualSystem::ApplySolution(const Eigen::VectorXd& x, const ResidualOpti
     st.contacts.push_back(c);
   }
   // Contacts of rattlers are outside the system: re-evaluated on the new geometry.
-  const Parameters& p = st.params;
   for (const Contact& c0 : reference_.contacts) {
     if (!rattler_[c0.i] && !rattler_[c0.j]) continue;
     Contact c = c0;
-    const ContactGeometry g = ComputeGeometry(st.Branch(c), st.radius[c.i], st.radius[c.j]);
-    if (g.overlap <= 0) continue;
-    c.fn = NormalForce(g.overlap, p.kn);
-    const TangentialResult tr = CoulombReturn(c.delta, c.fn, p.kt, p.mu);
-    c.delta = tr.delta;
-    c.ft = tr.ft;
-    c.sliding = tr.sliding;
-    st.contacts.push_back(c);
+    EvaluateContact(st, c);
+    if (c.fn > 0) st.contacts.push_back(c);
   }
   WrapPositions(st);
   return st;

@@ -46,6 +46,12 @@ inline TangentialResult CoulombReturn(double delta_trial, double fn, double kt, 
   return {kt > 0 ? -ft / kt : 0.0, ft, true};
 }
 
+// A contact is mobilised (sliding) when its tangential force is on the Coulomb limit, with a
+// relative margin for the rounding of a stored δ that was put exactly on the cone.
+inline bool AtCoulombLimit(double ft, double fn, double mu) {
+  return mu > 0 && fn > 0 && std::abs(ft) >= mu * fn * (1.0 - 1e-9);
+}
+
 // Tangential relative displacement increment of j with respect to i at the contact point:
 // dδ = d(r_ij)·t − (R_i dθ_i + R_j dθ_j), d(r_ij) the change of the branch vector (which
 // carries the affine motion of the image in a deforming cell).

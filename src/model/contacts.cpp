@@ -10,23 +10,23 @@
 
 namespace granprobe {
 
-void EvaluateContacts(State& state) {
+void EvaluateContact(const State& state, Contact& c) {
   const Parameters& p = state.params;
-  for (Contact& c : state.contacts) {
-    const ContactGeometry g = ComputeGeometry(state.Branch(c), state.radius[c.i], state.radius[c.j]);
-    if (g.overlap <= 0) {
-      c.fn = c.ft = 0.0;
-      c.sliding = false;
-      continue;
-    }
-    c.fn = NormalForce(g.overlap, p.kn);
-    const TangentialResult tr = CoulombReturn(c.delta, c.fn, p.kt, p.mu);
-    c.delta = tr.delta;
-    c.ft = tr.ft;
-    // A contact stored at the Coulomb limit is mobilised (sliding) even if rounding puts it a
-    // hair inside.
-    c.sliding = tr.sliding || (p.mu > 0 && std::abs(tr.ft) >= p.mu * c.fn * (1.0 - 1e-9));
+  const ContactGeometry g = ComputeGeometry(state.Branch(c), state.radius[c.i], state.radius[c.j]);
+  if (g.overlap <= 0) {
+    c.fn = c.ft = 0.0;
+    c.sliding = false;
+    return;
   }
+  c.fn = NormalForce(g.overlap, p.kn);
+  const TangentialResult tr = CoulombReturn(c.delta, c.fn, p.kt, p.mu);
+  c.delta = tr.delta;
+  c.ft = tr.ft;
+  c.sliding = tr.sliding || AtCoulombLimit(tr.ft, c.fn, p.mu);
+}
+
+void EvaluateContacts(State& state) {
+  for (Contact& c : state.contacts) EvaluateContact(state, c);
 }
 
 void RefreshContacts(State& state) {

@@ -12,6 +12,8 @@ namespace granprobe {
 // stored δ: F_N = K_N h_c, F_T = −K_T δ, with the Coulomb return mapping applied to δ.
 // Contacts that are open keep fn = ft = 0.
 void EvaluateContacts(State& state);
+// The same for one contact of `state`.
+void EvaluateContact(const State& state, Contact& contact);
 
 // Makes the contact list the set of overlapping pairs (h_c > 0): existing contacts keep δ,
 // open ones are deleted, new ones start at δ = 0; then EvaluateContacts. Sorted by (i, j, k).
