@@ -151,8 +151,6 @@ TEST(CrossValidation, NewtonAgreesWithIpopt) {
     const StepResult n = SolveStep(st, c, q);
     const StepResult i = SolveStepIpopt(st, c, q);
     ASSERT_TRUE(n.summary.ok()) << n.summary.BriefReport();
-    if (!i.summary.ok() && i.summary.message.find("not implemented") != std::string::npos)
-      GTEST_SKIP() << i.summary.message;
     ASSERT_TRUE(i.summary.ok()) << i.summary.BriefReport();
     const double rel = (i.strain - n.strain).norm() / n.strain.norm();
     std::printf("  dir (%.3f, %.3f, %.3f): |deps| %.6e, Newton vs Ipopt %.3e\n", dir[0], dir[1], dir[2],

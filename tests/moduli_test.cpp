@@ -102,15 +102,11 @@ const State* Packing(bool free_shear = false) {
     Parameters p = Params(1e3, 1e3);
     p.mu = 0.0;
     auto s = std::make_unique<State>(testing::RandomGas(400, 0.4, 5, p));
-    try {
-      MinimizeAssemblyOptions mo;
-      mo.free_shear = free_shear;
-      const MinimizeAssemblySummary sum = AssembleByMinimization(*s, mo);
-      std::printf("  packing: %s\n", sum.BriefReport().c_str());
-    } catch (const InputError& e) {
-      std::printf("  packing unavailable: %s\n", e.what());
-      return nullptr;
-    }
+    MinimizeAssemblyOptions mo;
+    mo.free_shear = free_shear;
+    const MinimizeAssemblySummary sum = AssembleByMinimization(*s, mo);
+    std::printf("  packing: %s\n", sum.BriefReport().c_str());
+    if (sum.status != MinimizeAssemblySummary::Status::kConverged) return nullptr;
     s->params.mu = 0.3;
     for (Contact& c : s->contacts) c.delta = 0.0;
     EvaluateContacts(*s);
@@ -119,13 +115,13 @@ const State* Packing(bool free_shear = false) {
   return cache[free_shear].get();
 }
 #define REQUIRE_PACKING()                                                  \
-  if (!Packing()) GTEST_SKIP() << "enthalpy minimization (issue 4) unavailable"; \
+  ASSERT_NE(Packing(), nullptr) << "enthalpy minimization failed";             \
   const State& st = *Packing()
 
 TEST(Moduli, DisorderedPackingSymmetricPositiveDefiniteBelowVoigt) {
   // σ = P·I exactly (σ12 = 0 too): with an isotropic prestress and F_T = 0 the geometric
   // tangent is symmetric, checked below (an anisotropic prestress makes dσ/dε unsymmetric).
-  if (!Packing(true)) GTEST_SKIP() << "enthalpy minimization (issue 4) unavailable";
+  ASSERT_NE(Packing(true), nullptr) << "enthalpy minimization failed";
   const State& st = *Packing(true);
   ModuliOptions material;
   material.geometric = false;
