@@ -113,7 +113,32 @@ std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorX
 
 struct Overlaps {
   std::vector<PairCandidate> pairs;  // overlapping pairs, k relative to the unwrapped positions
+  // Rattlers overlapping non-rattlers that cannot be pushed out of them (CanSeparate).
+  std::vector<int> wedged;
 };
+
+// Whether rattler `i` (branch vectors `b` to its non-rattler neighbours, sum of radii `reach`)
+// can be moved alone to overlap none of them: the pushes of SeparateRattlers, on one disk.
+bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
+  Vec2 u = Vec2::Zero();
+  for (int pass = 0; pass < 200; ++pass) {
+    const double relax = pass < 5 ? 1.0 : 0.6;
+    Vec2 push = Vec2::Zero();
+    double worst = 0;
+    for (size_t k = 0; k < b.size(); ++k) {
+      const Vec2 r = b[k] - u;
+      const double d = r.norm();
+      const double overlap = reach[k] - d;
+      if (overlap <= 0) continue;
+      worst = std::max(worst, overlap / reach[k]);
+      const Vec2 n = d > 0 ? Vec2(r / d) : Vec2(1, 0);
+      push -= (overlap * (1 + 1e-9) + 1e-15) * n;
+    }
+    if (worst == 0) return true;
+    u += relax * push;
+  }
+  return false;
+}
 
 Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
   Cell cell;
@@ -125,16 +150,38 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
     wrapped[i] = s[i] - w[i].cast<double>();
   }
   Overlaps o;
-  o.pairs = FindPairs(cell, wrapped, sys.reference().radius, 0.0);
-  for (PairCandidate& p : o.pairs) p.k = p.k - w[p.j] + w[p.i];
+  const std::vector<double>& radius = sys.reference().radius;
+  const std::vector<bool>& rattler = sys.rattler();
+  // Neighbours within a skin of the rattlers that touch something: a push out of one
+  // overlap must not be into another disk.
+  const double skin = 0.5 * *std::min_element(radius.begin(), radius.end());
+  std::map<int, std::vector<std::pair<Vec2, double>>> near;  // rattler → (branch, reach)
+  std::set<int> touching;
+  for (PairCandidate p : FindPairs(cell, wrapped, radius, skin)) {
+    const Vec2 b = cell.h() * (wrapped[p.j] - wrapped[p.i] + p.k.cast<double>());
+    const double reach = radius[p.i] + radius[p.j];
+    p.k = p.k - w[p.j] + w[p.i];
+    if (b.norm() < reach) o.pairs.push_back(p);
+    if (rattler[p.i] == rattler[p.j]) continue;
+    const int r = rattler[p.i] ? p.i : p.j;
+    near[r].emplace_back(r == p.i ? b : Vec2(-b), reach);
+    if (b.norm() < reach) touching.insert(r);
+  }
+  for (int r : touching) {
+    std::vector<Vec2> b;
+    std::vector<double> reach;
+    for (const auto& [bk, rk] : near[r]) b.push_back(bk), reach.push_back(rk);
+    if (!CanSeparate(b, reach)) o.wedged.push_back(r);
+  }
   return o;
 }
 
 // Adds the overlapping pairs of non-rattlers that are not contacts of the system yet, with
-// δ = 0 at x. Returns the number added; `rejoin` receives rattlers touching any non-rattler
-// (a rattler left overlapping one would load it outside the system: pushing it out is not
-// always possible in a tight cage; in the system it either finds its equilibrium or its
-// contact opens and it leaves again, see PeelRattlers).
+// δ = 0 at x. Returns the number added; `rejoin` receives the rattlers wedged between
+// non-rattlers (overlapping them with no position of their own that overlaps none: a rattler
+// left overlapping one would load it outside the system; in the system it either finds its
+// equilibrium or its contacts open and it leaves again, see PeelRattlers). Rattlers that only
+// graze their cage stay out: SeparateRattlers moves them clear at the end of the sub-step.
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
                       std::vector<int>* rejoin, int min_contacts) {
   std::set<Key> existing;
@@ -142,14 +189,9 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
   const Overlaps o = FindOverlaps(sys, x);
   const auto& rattler = sys.rattler();
   const State& ref = sys.reference();
-  std::map<int, int> rattler_touches;
   int added = 0;
   for (const PairCandidate& p : o.pairs) {
-    if (rattler[p.i] || rattler[p.j]) {
-      if (rattler[p.i] && !rattler[p.j]) ++rattler_touches[p.i];
-      if (rattler[p.j] && !rattler[p.i]) ++rattler_touches[p.j];
-      continue;
-    }
+    if (rattler[p.i] || rattler[p.j]) continue;
     if (existing.count(MakeKey(p.i, p.j, p.k))) continue;
     ResidualContact c = sys.MakeContact(p.i, p.j, p.k, 0.0);
     c.branch0 = sys.Branch(x, c);
@@ -157,8 +199,7 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
     builder.formed().push_back(c);
     ++added;
   }
-  for (const auto& [i, count] : rattler_touches)
-    if (count >= 1) rejoin->push_back(i);
+  rejoin->insert(rejoin->end(), o.wedged.begin(), o.wedged.end());
   return added;
 }
 
@@ -294,7 +335,7 @@ int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd
 LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rhs, bool sliding, bool mechanisms,
                           const Eigen::VectorXd& rotation_reg, const Eigen::VectorXd& weights,
                           const ResidualSystem& sys, const QuasistaticOptions& o, LinearSolvers& ls,
-                          Eigen::VectorXd* dx) {
+                          double krylov_tol, Eigen::VectorXd* dx) {
   // With sliding contacts, rolling mechanisms (e.g. counter-rotating rows whose mutual
   // contacts all slide) make the rotation block exactly singular: the moments do not depend
   // on those rotations at first order. A tiny rotational stiffness (10⁻⁸ K_N R²) picks the
@@ -323,7 +364,7 @@ LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rh
     return ok;
   };
   if (reuse) {
-    const double tol = 1e-9;
+    const double tol = krylov_tol;
     if (layout_matches() && !ls.force_refactor) {
       bool conv = false;
       const int its = Gmres(j, rhs, weights, apply_factor, tol, o.max_krylov_iterations, dx, &conv);
@@ -438,34 +479,56 @@ LinearOutcome SolveLinear(const SparseMatrix& j_exact, const Eigen::VectorXd& rh
 void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
   // A few passes: push each rattler away from what it overlaps (by the overlap, along n).
   // Later passes move by a fraction of the summed push, so that a rattler in a tight cage
-  // settles between its neighbours instead of being pushed back and forth.
-  for (int pass = 0; pass < 200; ++pass) {
+  // settles between its neighbours instead of being pushed back and forth. The pairs with a
+  // rattler are found once with a skin; pushes are bounded by the overlaps (≪ skin), and the
+  // list is rebuilt should a rattler have moved by half the skin.
+  const int n = st.NumDisks();
+  const double skin = 0.5 * *std::min_element(st.radius.begin(), st.radius.end());
+  std::vector<PairCandidate> pairs;
+  std::vector<Vec2> moved_since(n, Vec2::Zero());
+  auto find = [&] {
+    pairs.clear();
+    for (const PairCandidate& p : FindPairs(st.cell, st.s, st.radius, skin))
+      if (rattler[p.i] || rattler[p.j]) pairs.push_back(p);
+    std::fill(moved_since.begin(), moved_since.end(), Vec2::Zero());
+  };
+  find();
+  for (int pass = 0; pass < 200 && !pairs.empty(); ++pass) {
     const double relax = pass < 5 ? 1.0 : 0.6;
     bool moved = false;
-    const std::vector<PairCandidate> pairs = FindPairs(st.cell, st.s, st.radius, 0.0);
-    std::vector<Vec2> push(st.NumDisks(), Vec2::Zero());
+    std::vector<Vec2> push(n, Vec2::Zero());
     for (const PairCandidate& p : pairs) {
-      if (!rattler[p.i] && !rattler[p.j]) continue;
       const Vec2 b = st.cell.h() * (st.s[p.j] - st.s[p.i] + p.k.cast<double>());
       const double d = b.norm();
       const double overlap = st.radius[p.i] + st.radius[p.j] - d;
       if (overlap <= 0) continue;
-      const Vec2 n = d > 0 ? Vec2(b / d) : Vec2(1, 0);
+      const Vec2 nv = d > 0 ? Vec2(b / d) : Vec2(1, 0);
       const double gap = overlap * (1 + 1e-9) + 1e-15;
       if (rattler[p.i] && rattler[p.j]) {
-        push[p.i] -= 0.5 * gap * n;
-        push[p.j] += 0.5 * gap * n;
+        push[p.i] -= 0.5 * gap * nv;
+        push[p.j] += 0.5 * gap * nv;
       } else if (rattler[p.i]) {
-        push[p.i] -= gap * n;
+        push[p.i] -= gap * nv;
       } else {
-        push[p.j] += gap * n;
+        push[p.j] += gap * nv;
       }
       moved = true;
     }
     if (!moved) break;
-    for (int i = 0; i < st.NumDisks(); ++i)
-      if (push[i] != Vec2::Zero()) st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(Vec2(relax * push[i])));
+    bool refresh = false;
+    for (int i = 0; i < n; ++i) {
+      if (push[i] == Vec2::Zero()) continue;
+      // Unwrapped while the pair list lives (its image shifts refer to these positions).
+      st.s[i] += st.cell.ToReduced(Vec2(relax * push[i]));
+      moved_since[i] += relax * push[i];
+      refresh = refresh || moved_since[i].norm() > 0.5 * skin;
+    }
+    if (refresh) {
+      for (int i = 0; i < n; ++i) st.s[i] = Cell::Wrap(st.s[i]);
+      find();
+    }
   }
+  for (int i = 0; i < n; ++i) st.s[i] = Cell::Wrap(st.s[i]);
   // Contacts of rattlers that no longer overlap are gone; the others re-evaluated.
   std::vector<Contact> kept;
   kept.reserve(st.contacts.size());
@@ -564,12 +627,30 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     if (n1.max < n0.max) x = y;
   }
   int structural_changes = 0;
+  double prev_merit = 0;  // merit at the previous linear solve (inexact Newton forcing term)
   bool converged = false;
   bool at_floor = false;  // the line search stalled at a residual below 2·tol (rounding floor)
   for (int it = 0; it <= o.max_iterations; ++it) {
     sys->Evaluate(x, ro, &ev, &jac);
     Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
+    if (o.verbosity >= 4) {  // where the residual is largest, with that disk's contacts
+      int arg = 0;
+      ev.residual.cwiseAbs().maxCoeff(&arg);
+      int disk = -1;
+      for (int i = 0; i < reference.NumDisks() && disk < 0; ++i)
+        for (int c = 0; c < 3; ++c)
+          if (sys->DiskDof(i, c) == arg) disk = i;
+      std::fprintf(stderr, "      max |r| at dof %d (disk %d) = %.3e:", arg, disk, ev.residual[arg]);
+      for (size_t k = 0; k < sys->contacts().size(); ++k) {
+        const auto& c = sys->contacts()[k];
+        if (c.i != disk && c.j != disk) continue;
+        std::fprintf(stderr, " [%d-%d %s fn %.2e ft %.2e]", c.i, c.j,
+                     !ev.contacts[k].active ? "open" : ev.contacts[k].sliding ? "slide" : "stick", ev.contacts[k].fn,
+                     ev.contacts[k].ft);
+      }
+      std::fprintf(stderr, "\n");
+    }
     if (o.verbosity >= 2)
       std::fprintf(stderr, "    newton %d: residual %.3e, sliding %d, active %d, dofs %d, last solve: %s, %d krylov\n",
                    it, nm.max, ev.n_sliding, ev.n_active, sys->num_dofs(), ls.last_reused ? "reused" : "factored",
@@ -586,18 +667,22 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       res.message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
       return res;
     }
-    if (o.remove_rattlers) {
-      std::vector<int> peel = PeelRattlers(*sys, ev, min_contacts, flips);
-      peel.erase(std::remove_if(peel.begin(), peel.end(), [&](int i) { return flips[i] >= 3; }), peel.end());
-      if (!peel.empty() && structural_changes < 50) {
-        ++structural_changes;
-        res.removed += static_cast<int>(peel.size());
-        rebuild(peel, {});
-        continue;
-      }
-    }
     if (nm.max < o.tol || at_floor) {
       at_floor = false;
+      // Rattlers are taken out at converged iterates only: there the contacts of a disk left
+      // with fewer than min_contacts carry less than tol, so removing it leaves the others in
+      // equilibrium. (Peeling at intermediate iterates, where the first Newton steps of a
+      // sub-step unload many disks for a moment, made disks leave and rejoin in cycles.)
+      if (o.remove_rattlers) {
+        std::vector<int> peel = PeelRattlers(*sys, ev, min_contacts, flips);
+        peel.erase(std::remove_if(peel.begin(), peel.end(), [&](int i) { return flips[i] >= 3; }), peel.end());
+        if (!peel.empty() && structural_changes < 50) {
+          ++structural_changes;
+          res.removed += static_cast<int>(peel.size());
+          rebuild(peel, {});
+          continue;
+        }
+      }
       std::vector<int> join;
       const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
       if (!o.remove_rattlers) join.clear();
@@ -633,6 +718,22 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     for (int i = 0; i < reference.NumDisks(); ++i)
       if (sys->DiskDof(i, 2) >= 0)
         reg[sys->DiskDof(i, 2)] = 1e-8 * reference.params.kn * reference.radius[i] * reference.radius[i];
+    // Disks left with fewer than min_contacts active contacts at this iterate (they stay in
+    // the system until it converges): a stiffness of 10⁻² K_N in the tangent only, so that the
+    // step moves them out of their last contact instead of failing on a zero pivot.
+    bool loose = false;
+    {
+      std::vector<int> count(reference.NumDisks(), 0);
+      for (size_t k = 0; k < sys->contacts().size(); ++k)
+        if (ev.contacts[k].active) ++count[sys->contacts()[k].i], ++count[sys->contacts()[k].j];
+      for (int i = 0; i < reference.NumDisks(); ++i) {
+        if (sys->rattler()[i] || count[i] >= min_contacts) continue;
+        loose = true;
+        for (int c = 0; c < 3; ++c)
+          if (sys->DiskDof(i, c) >= 0)
+            reg[sys->DiskDof(i, c)] += 1e-2 * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
+      }
+    }
     for (const auto& [i, level] : mechanism) {
       if (sys->rattler()[i]) continue;
       for (int c = 0; c < 3; ++c)
@@ -641,8 +742,16 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
     for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
-    LinearOutcome lo =
-        SolveLinear(jac, -ev.residual, ev.n_sliding > 0, !mechanism.empty(), reg, weights, *sys, o, ls, &dx);
+    // Inexact Newton (Eisenstat–Walker, choice 2): the GMRES tolerance relative to |W r|
+    // follows the observed convergence, η = 0.9 (|r_k| / |r_k−1|)² in [η_min, 10⁻²], and is
+    // never tighter than needed for the step to land below tol/10 (η_min = 0.1 tol / max|r|).
+    const double eta_floor = std::min(1e-2, std::max(1e-10, 0.1 * o.tol / nm.max));
+    double eta = 1e-2;
+    if (prev_merit > 0) eta = std::min(eta, 0.9 * nm.merit / prev_merit);  // merit ∝ |r|²
+    eta = std::max(eta, eta_floor);
+    prev_merit = nm.merit;
+    LinearOutcome lo = SolveLinear(jac, -ev.residual, ev.n_sliding > 0, loose || !mechanism.empty(), reg, weights,
+                                   *sys, o, ls, eta, &dx);
     ++res.linear_solves;
     if (!lo.ok) {
       const std::vector<int> disks = DisksOfColumns(*sys, lo.bad_columns);

@@ -88,7 +88,8 @@ struct QuasistaticOptions {
   InputPolicy input_policy = InputPolicy::kPolish;
   double max_input_residual = 1e-2;  // kPolish accepts inputs up to this residual (≥ tol)
   bool keep_states = true;       // FollowStressPath: keep the state of each record
-  int verbosity = 0;             // 0 silent, 1 per sub-step, 2 per iteration (stderr)
+  int verbosity = 0;             // 0 silent, 1 per sub-step, 2 per iteration, 3 line search,
+                                 // 4 the largest residual and its disk's contacts (stderr)
   void Validate() const;         // InputError naming the field
 };
 
