@@ -7,11 +7,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "src/analysis/moduli.h"
+#include "src/model/contact_law.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
 #include "tests/quasistatic_fixture.h"
@@ -215,6 +217,36 @@ TEST(QuasistaticPacking, NonEquilibratedInputIsRefusedOrPolished) {
   ASSERT_EQ(polished.warnings().size(), 1u);
   std::printf("warning: %s\n", polished.warnings()[0].c_str());
   EXPECT_LT(ComputeResiduals(polished.state(), FindRattlers(polished.state())).Max(), 1e-10);
+}
+
+TEST(QuasistaticPacking, PolishesAStateWithSlidingContactsAndImbalanceEverywhere) {
+  // A state after loading (many contacts on the Coulomb limit), then every disk moved at
+  // random by up to 2·10⁻⁸ d: out of balance everywhere (about 10⁻⁴, a DEM state stopped there).
+  const PathResult loaded = FollowStressPath(testing::QsPacking(), Vec3(0, 1, 0), 1e-2, {4, 8, 12}, Options());
+  ASSERT_TRUE(loaded.ok()) << loaded.summary.FullReport();
+  State st = loaded.records.back().state;
+  const std::vector<bool> rat = FindRattlers(st);
+  int on_limit = 0;
+  for (const Contact& c : st.contacts) on_limit += AtCoulombLimit(c.ft, c.fn, st.params.mu);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uni(-2e-8, 2e-8);
+  for (int i = 0; i < st.NumDisks(); ++i)
+    if (!rat[i]) st.s[i] = Cell::Wrap(st.s[i] + st.cell.ToReduced(Vec2(uni(rng), uni(rng))));
+  EvaluateContacts(st);
+  const double before = ComputeResiduals(st, FindRattlers(st)).Max();
+  std::printf("%d contacts on the Coulomb limit, disturbed residual %.3g\n", on_limit, before);
+  ASSERT_GT(on_limit, 10);
+  ASSERT_GT(before, 1e-5);
+  const StepResult p = Polish(st, Options());
+  std::printf("%s\n", p.summary.BriefReport().c_str());
+  ASSERT_TRUE(p.summary.ok()) << p.summary.FullReport();
+  EXPECT_LT(ComputeResiduals(p.state, FindRattlers(p.state)).Max(), 1e-9);
+  // Near the disturbed state: the disks move by about the disturbance, not more.
+  double moved = 0;
+  for (int i = 0; i < st.NumDisks(); ++i)
+    if (!rat[i]) moved = std::max(moved, st.cell.MinimumImage(Vec2(p.state.s[i] - st.s[i])).norm());
+  std::printf("max displacement %.3g d\n", moved);
+  EXPECT_LT(moved, 1e-3);
 }
 
 TEST(Quasistatic, BadOptionsAndDirections) {

@@ -112,6 +112,29 @@ TEST(Residual, MatchesSharedModelAtTheReference) {
   EXPECT_EQ(sys.num_dofs(), sys.num_disk_dofs() + 3);
 }
 
+TEST(Residual, DiskOffsetShiftsTheDiskRowsOnly) {
+  const State st = SqueezedGas(120, 0.86, 4, 0.5, Params());
+  StepLoad load;
+  load.stress_target = Vec3(0.3, 0.2, 0.1);
+  StepLoad shifted = load;
+  shifted.disk_offset.resize(st.NumDisks());
+  for (int i = 0; i < st.NumDisks(); ++i) shifted.disk_offset[i] = Vec3(1e-3 * i, -2e-3 * i, 5e-4);
+  const std::vector<bool> rattler = FindRattlers(st);
+  ResidualSystem a(st, load, rattler), b(st, shifted, rattler);
+  const Eigen::VectorXd x = RandomIncrement(a.num_dofs(), 1e-6, 9);
+  Evaluation ea, eb;
+  SparseMatrix ja, jb;
+  a.Evaluate(x, ResidualOptions{}, &ea, &ja);
+  b.Evaluate(x, ResidualOptions{}, &eb, &jb);
+  Eigen::VectorXd expected = ea.residual;
+  for (int i = 0; i < st.NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (a.DiskDof(i, c) >= 0) expected[a.DiskDof(i, c)] -= shifted.disk_offset[i][c];
+  EXPECT_EQ((eb.residual - expected).cwiseAbs().maxCoeff(), 0.0);
+  for (int k = a.num_disk_dofs(); k < a.num_dofs(); ++k) EXPECT_EQ(eb.residual[k], ea.residual[k]);
+  EXPECT_EQ(SparseMatrix(jb - ja).norm(), 0.0);
+}
+
 TEST(Residual, JacobianMatchesFiniteDifferencesStick) {
   const State st = SqueezedGas(250, 0.86, 11, 0.5, Params());
   StepLoad load;

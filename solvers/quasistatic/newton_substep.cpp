@@ -236,6 +236,20 @@ std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, i
   return removed;
 }
 
+// Disks whose net force or moment (in units of P·d) exceeds `threshold` in `ev`.
+std::vector<int> HotDisks(const ResidualSystem& sys, const Evaluation& ev, double threshold) {
+  std::vector<int> hot;
+  const Eigen::VectorXd& r = ev.residual;
+  for (int i = 0; i < sys.reference().NumDisks(); ++i) {
+    if (sys.rattler()[i]) continue;
+    const int dx = sys.DiskDof(i, 0), dy = sys.DiskDof(i, 1), dt = sys.DiskDof(i, 2);
+    double m = dt >= 0 ? std::abs(r[dt]) : 0.0;
+    if (dx >= 0) m = std::max(m, std::hypot(r[dx], r[dy]));
+    if (m > threshold) hot.push_back(i);
+  }
+  return hot;
+}
+
 // Disks owning the given dofs.
 std::vector<int> DisksOfColumns(const ResidualSystem& sys, const std::vector<int>& columns) {
   std::vector<int> dof_disk(sys.num_dofs(), -1);
@@ -587,6 +601,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   Eigen::VectorXd best_x;
   int free_steps = watchdog_steps;
   std::map<int, double> mechanism;  // disk → regularisation level (fraction of K_N)
+  std::map<int, double> damping;    // disk → local damping of overshooting disks (fraction of K_N)
   auto rebuild = [&](const std::vector<int>& remove, const std::vector<int>& join) {
     for (int i : remove) builder.rattler()[i] = true, ++flips[i];
     for (int i : join) builder.rattler()[i] = false, ++flips[i];
@@ -628,20 +643,35 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   }
   int structural_changes = 0;
   double prev_merit = 0;  // merit at the previous linear solve (inexact Newton forcing term)
+  Eigen::VectorXd kink_dir;  // set after a failed line search: one-sided tangent along it
+  int kink_retries = 0;
   bool converged = false;
   bool at_floor = false;  // the line search stalled at a residual below 2·tol (rounding floor)
   for (int it = 0; it <= o.max_iterations; ++it) {
-    sys->Evaluate(x, ro, &ev, &jac);
+    if (kink_dir.size() == sys->num_dofs()) {
+      // One-sided tangent: the contacts at a Coulomb limit (or at opening) take the status
+      // they have a little way along the last direction, where the merit could not decrease
+      // (at a kink, the element of the generalized Jacobian taken at x need not be the one
+      // on the side the step goes to).
+      Evaluation ahead;
+      sys->Evaluate(x + 1e-3 * kink_dir, ro, &ahead, &jac);
+      sys->Evaluate(x, ro, &ev, nullptr);
+      kink_dir.resize(0);
+    } else {
+      sys->Evaluate(x, ro, &ev, &jac);
+    }
     Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
     if (o.verbosity >= 4) {  // where the residual is largest, with that disk's contacts
       int arg = 0;
-      ev.residual.cwiseAbs().maxCoeff(&arg);
+      Eigen::VectorXd wr = ev.residual;
+      for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) wr[k] /= ev.area;
+      wr.cwiseAbs().maxCoeff(&arg);
       int disk = -1;
       for (int i = 0; i < reference.NumDisks() && disk < 0; ++i)
         for (int c = 0; c < 3; ++c)
           if (sys->DiskDof(i, c) == arg) disk = i;
-      std::fprintf(stderr, "      max |r| at dof %d (disk %d) = %.3e:", arg, disk, ev.residual[arg]);
+      std::fprintf(stderr, "      max |r| at dof %d (disk %d) = %.3e:", arg, disk, wr[arg]);
       for (size_t k = 0; k < sys->contacts().size(); ++k) {
         const auto& c = sys->contacts()[k];
         if (c.i != disk && c.j != disk) continue;
@@ -734,6 +764,13 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
             reg[sys->DiskDof(i, c)] += 1e-2 * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
       }
     }
+    for (const auto& [i, level] : damping) {
+      if (sys->rattler()[i]) continue;
+      loose = true;
+      for (int c = 0; c < 3; ++c)
+        if (sys->DiskDof(i, c) >= 0)
+          reg[sys->DiskDof(i, c)] += level * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
+    }
     for (const auto& [i, level] : mechanism) {
       if (sys->rattler()[i]) continue;
       for (int c = 0; c < 3; ++c)
@@ -790,7 +827,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     // Backtracking on the merit ½|W r|² (the Newton direction is a descent direction for it).
     double alpha = 1.0;
-    bool accepted = false;
+    bool accepted = false, retry = false;
     Evaluation trial;
     for (int ls_it = 0; ls_it < (o.line_search ? o.max_line_search : 1); ++ls_it) {
       const Eigen::VectorXd xt = x + alpha * dx;
@@ -804,6 +841,23 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
         accepted = true;
         break;
       }
+      if (ls_it == 0 && o.line_search && std::isfinite(nt.merit) && nt.max > 10 * nm.max) {
+        // A full step that overshoots on a few disks only (typically a disk whose moment its
+        // contacts, nearly all sliding, can no longer balance: the tangent is nearly singular
+        // there): those disks get a stiffness in the tangent (Levenberg–Marquardt, local), so
+        // that they stop blocking the full steps of all the others. Lowered ×10 after every
+        // full step; the residual is unchanged, so is the equilibrium reached.
+        const std::vector<int> hot = HotDisks(*sys, trial, 10 * nm.max * pressure);
+        if (!hot.empty() && static_cast<int>(hot.size()) <= std::max(3, reference.NumDisks() / 100)) {
+          for (int i : hot) {
+            double& level = damping[i];
+            if (level >= 100) continue;  // at its cap: backtracking below
+            level = level == 0 ? 0.1 : 10 * level;
+            retry = true;
+          }
+          if (retry) break;
+        }
+      }
       if (watchdog && ls_it == 0 && free_steps > 0 && std::isfinite(nt.merit)) {
         --free_steps;
         x = xt;
@@ -813,6 +867,13 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       alpha *= 0.5;
     }
     res.iterations = it + 1;
+    if (retry) continue;
+    if (accepted && alpha == 1.0) {
+      for (auto d = damping.begin(); d != damping.end();) {
+        d->second *= 0.1;
+        d = d->second < 1e-3 ? damping.erase(d) : std::next(d);
+      }
+    }
     if (!accepted && ls.last_reused) {
       // The direction came from an older factor (GMRES): retry with a fresh factorization,
       // which also diagnoses a tangent that has become singular or indefinite.
@@ -821,6 +882,11 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     if (!accepted && nm.max < 2 * o.tol) {
       at_floor = true;
+      continue;
+    }
+    if (!accepted && kink_retries < 3) {
+      ++kink_retries;
+      kink_dir = dx;
       continue;
     }
     if (!accepted) {

@@ -91,12 +91,17 @@ struct QuasistaticSolver::Impl {
   bool last_valid = false;
 
   // A step from `start` (rattlers `rattler0`) under `control`, adaptively sub-stepped.
+  // remove_imbalance (the polish of a state not quite in equilibrium): the out-of-balance
+  // forces and moments of `start` are carried as external loads that shrink linearly to zero
+  // with the load fraction, so that sub-steps follow a path from `start` (an equilibrium with
+  // them at fraction 0) to the true equilibrium instead of repeating the same jump.
   StepResult Step(const State& start, const std::vector<bool>& rattler0, const StepControl& control,
-                  std::vector<bool>* rattler_out);
+                  std::vector<bool>* rattler_out, bool remove_imbalance = false);
 };
 
 StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<bool>& rattler0,
-                                         const StepControl& control, std::vector<bool>* rattler_out) {
+                                         const StepControl& control, std::vector<bool>* rattler_out,
+                                         bool remove_imbalance) {
   const auto t0 = std::chrono::steady_clock::now();
   const QuasistaticOptions& o = options;
   control.Validate();
@@ -114,6 +119,19 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   int easy = 0;
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
+  std::vector<Vec3> imbalance;  // per disk: residual rows of `start` at its own stress
+  if (remove_imbalance) {
+    StepLoad own;
+    own.stress_controlled = control.stress_controlled;
+    own.stress_target = sigma_in;
+    const ResidualSystem sys0(start, own, rattler0);
+    Evaluation ev0;
+    sys0.Evaluate(Eigen::VectorXd::Zero(sys0.num_dofs()), ResidualOptions{}, &ev0, nullptr);
+    imbalance.assign(start.NumDisks(), Vec3::Zero());
+    for (int i = 0; i < start.NumDisks(); ++i)
+      for (int c = 0; c < 3; ++c)
+        if (sys0.DiskDof(i, c) >= 0) imbalance[i][c] = ev0.residual[sys0.DiskDof(i, c)];
+  }
   while (t < 1.0) {
     dt = std::min(dt, 1.0 - t);
     const double t1 = (1.0 - t - dt) < 1e-14 ? 1.0 : t + dt;
@@ -125,6 +143,10 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
                                           : sigma_in[a] + t1 * (control.stress_target[a] - sigma_in[a]);
       else
         load.strain[a] = (t1 - t) * control.strain[a];
+    }
+    if (!imbalance.empty() && t1 < 1.0) {
+      load.disk_offset.resize(imbalance.size());
+      for (size_t i = 0; i < imbalance.size(); ++i) load.disk_offset[i] = (1.0 - t1) * imbalance[i];
     }
     Eigen::Matrix<double, 6, 1> inc = Eigen::Matrix<double, 6, 1>::Zero();
     {
@@ -238,7 +260,7 @@ QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOption
     }
     std::vector<bool> r;
     m.last_valid = false;
-    StepResult p = m.Step(state, m.rattler, c, &r);
+    StepResult p = m.Step(state, m.rattler, c, &r, /*remove_imbalance=*/true);
     Require(p.summary.ok(), std::string("quasistatic: ") + buf + "; polishing failed: " + p.summary.BriefReport());
     m.warnings.push_back(std::string(buf) + "; polished first (" + p.summary.BriefReport() + ")");
     m.input = std::move(p.state);
@@ -355,7 +377,7 @@ StepResult Polish(const State& state, const QuasistaticOptions& options) {
     Finish(state, r, std::chrono::steady_clock::now());
     return r;
   }
-  return m.Step(state, rattler, c, nullptr);
+  return m.Step(state, rattler, c, nullptr, /*remove_imbalance=*/true);
 }
 
 }  // namespace granprobe

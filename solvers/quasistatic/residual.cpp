@@ -284,6 +284,9 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
     }
   }
 
+  for (size_t i = 0; i < load_.disk_offset.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (DiskDof(static_cast<int>(i), c) >= 0) out->residual[DiskDof(static_cast<int>(i), c)] -= load_.disk_offset[i][c];
   out->stress = ToVec3(stress_sum) / out->area;
   for (int a = 0; a < 3; ++a) {
     if (strain_dof_[a] < 0) continue;

@@ -59,6 +59,10 @@ struct StepLoad {
   std::array<bool, 3> stress_controlled{true, true, true};
   Vec3 stress_target = Vec3::Zero();  // σ⃗ target (P) of the stress-controlled components
   Vec3 strain = Vec3::Zero();         // imposed ε⃗ increment of the strain-controlled ones
+  // Optional, per disk (empty: none): a constant (r_u,x, r_u,y, r_θ) subtracted from the disk's
+  // residual rows, i.e. an external force −(x, y) and moment −θ. The polish of a state that is
+  // not quite in equilibrium removes its out-of-balance forces gradually with it.
+  std::vector<Vec3> disk_offset;
   // Throws InputError naming the field if a value is not finite.
   void Validate() const;
 };
