@@ -748,35 +748,27 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     for (int i = 0; i < reference.NumDisks(); ++i)
       if (sys->DiskDof(i, 2) >= 0)
         reg[sys->DiskDof(i, 2)] = 1e-8 * reference.params.kn * reference.radius[i] * reference.radius[i];
+    // A tangent-only stiffness `level`·K_N (K_N·R² for the rotation) on the dofs of disk i.
+    auto stiffen = [&](int i, double level) {
+      if (sys->rattler()[i]) return;
+      for (int c = 0; c < 3; ++c)
+        if (sys->DiskDof(i, c) >= 0)
+          reg[sys->DiskDof(i, c)] += level * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
+    };
     // Disks left with fewer than min_contacts active contacts at this iterate (they stay in
-    // the system until it converges): a stiffness of 10⁻² K_N in the tangent only, so that the
-    // step moves them out of their last contact instead of failing on a zero pivot.
-    bool loose = false;
+    // the system until it converges): 10⁻² K_N, so that the step moves them out of their last
+    // contact instead of failing on a zero pivot. Then the locally damped disks and the
+    // local mechanisms.
+    bool loose = !damping.empty();
     {
       std::vector<int> count(reference.NumDisks(), 0);
       for (size_t k = 0; k < sys->contacts().size(); ++k)
         if (ev.contacts[k].active) ++count[sys->contacts()[k].i], ++count[sys->contacts()[k].j];
-      for (int i = 0; i < reference.NumDisks(); ++i) {
-        if (sys->rattler()[i] || count[i] >= min_contacts) continue;
-        loose = true;
-        for (int c = 0; c < 3; ++c)
-          if (sys->DiskDof(i, c) >= 0)
-            reg[sys->DiskDof(i, c)] += 1e-2 * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
-      }
+      for (int i = 0; i < reference.NumDisks(); ++i)
+        if (!sys->rattler()[i] && count[i] < min_contacts) loose = true, stiffen(i, 1e-2);
     }
-    for (const auto& [i, level] : damping) {
-      if (sys->rattler()[i]) continue;
-      loose = true;
-      for (int c = 0; c < 3; ++c)
-        if (sys->DiskDof(i, c) >= 0)
-          reg[sys->DiskDof(i, c)] += level * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
-    }
-    for (const auto& [i, level] : mechanism) {
-      if (sys->rattler()[i]) continue;
-      for (int c = 0; c < 3; ++c)
-        if (sys->DiskDof(i, c) >= 0)
-          reg[sys->DiskDof(i, c)] += level * reference.params.kn * (c == 2 ? reference.radius[i] * reference.radius[i] : 1.0);
-    }
+    for (const auto& [i, level] : damping) stiffen(i, level);
+    for (const auto& [i, level] : mechanism) stiffen(i, level);
     Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
     for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
     // Inexact Newton (Eisenstat–Walker, choice 2): the GMRES tolerance relative to |W r|
