@@ -716,7 +716,10 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       std::vector<int> join;
       const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
       if (!o.remove_rattlers) join.clear();
-      join.erase(std::remove_if(join.begin(), join.end(), [&](int i) { return flips[i] >= 3; }), join.end());
+      // No flip limit on joining: a wedged rattler left out would load its cage from outside
+      // the system. (Rattlers move affinely, so a disk peeled at a converged iterate where it
+      // touched with no force can be wedged again at the next one.) The limit on peeling
+      // (flips ≥ 3) ends the cycle with the disk in the system.
       if ((added > 0 || !join.empty()) && structural_changes < 50) {
         ++structural_changes;
         res.rejoined += static_cast<int>(join.size());
@@ -874,6 +877,12 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     if (!accepted && nm.max < 2 * o.tol) {
       at_floor = true;
+      continue;
+    }
+    if (!accepted && !damping.empty()) {
+      // The damped tangent need not give a descent direction (J·(J + D)⁻¹ is not positive
+      // for an unsymmetric or indefinite J): retry undamped.
+      damping.clear();
       continue;
     }
     if (!accepted && kink_retries < 3) {
