@@ -147,7 +147,10 @@ void BM_Point(benchmark::State& bs, const State& st) {
     bs.counters["directions"] = s.n_directions;
     bs.counters["failed"] = s.n_failed;
     int ok = 0;
-    for (const auto& r : s.records) ok += r.status == "converged";
+    for (const auto& r : s.records) {
+      ok += r.status == "converged";
+      if (r.status != "converged") std::fprintf(stderr, "  %s k = %g: %s\n", r.label.c_str(), r.k, r.status.c_str());
+    }
     bs.counters["records_converged"] = ok;
     bs.counters["records"] = static_cast<double>(s.records.size());
   }
