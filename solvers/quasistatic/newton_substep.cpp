@@ -117,8 +117,9 @@ struct Overlaps {
   std::vector<int> wedged;
 };
 
-// Whether rattler `i` (branch vectors `b` to its non-rattler neighbours, sum of radii `reach`)
-// can be moved alone to overlap none of them: the pushes of SeparateRattlers, on one disk.
+// Whether a rattler (branch vectors `b` from it to its non-rattler neighbours, sums of radii
+// `reach`) can be moved alone to overlap none of them: the pushes of SeparateRattlers, on one
+// disk with its neighbours held fixed.
 bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
   Vec2 u = Vec2::Zero();
   for (int pass = 0; pass < 200; ++pass) {
