@@ -71,6 +71,19 @@ struct Norms {
   double merit = 0;  // ½|W r|², stress rows weighted by 1/A
 };
 
+// The force rows (zero for the pinned disk, which has none) and the moment row of disk i.
+struct DiskRows {
+  Vec2 force = Vec2::Zero();
+  double moment = 0;
+};
+DiskRows RowsOf(const ResidualSystem& sys, const Eigen::VectorXd& r, int i) {
+  DiskRows d;
+  const int dx = sys.DiskDof(i, 0), dy = sys.DiskDof(i, 1), dt = sys.DiskDof(i, 2);
+  if (dx >= 0) d.force = Vec2(r[dx], r[dy]);
+  if (dt >= 0) d.moment = r[dt];
+  return d;
+}
+
 Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) {
   Norms nm;
   const Eigen::VectorXd& r = ev.residual;
@@ -79,13 +92,9 @@ Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) 
   double m = 0;
   for (int i = 0; i < n; ++i) {
     if (sys.rattler()[i]) continue;
-    const int dx = sys.DiskDof(i, 0), dy = sys.DiskDof(i, 1), dt = sys.DiskDof(i, 2);
-    if (dx >= 0) {
-      const Vec2 f(r[dx], r[dy]);
-      pinned += f;
-      m = std::max(m, f.norm());
-    }
-    m = std::max(m, std::abs(r[dt]));
+    const DiskRows d = RowsOf(sys, r, i);
+    pinned += d.force;
+    m = std::max({m, d.force.norm(), std::abs(d.moment)});
   }
   m = std::max(m, pinned.norm());
   for (int a = 0; a < 3; ++a)
@@ -117,13 +126,25 @@ struct Overlaps {
   std::vector<int> wedged;
 };
 
+// The pushes that move rattlers out of overlap (SeparateRattlers, CanSeparate): at most
+// kPushPasses passes; each pushes by the overlap plus a hair (PushGap), and after 5 full passes
+// by a fraction of it, so that a disk in a tight cage settles between its neighbours instead
+// of being pushed back and forth.
+constexpr int kPushPasses = 200;
+double PushRelax(int pass) { return pass < 5 ? 1.0 : 0.6; }
+double PushGap(double overlap) { return overlap * (1 + 1e-9) + 1e-15; }
+// Neighbours of rattlers are looked for within this skin (pushes are ≪ it).
+double RattlerSkin(const std::vector<double>& radius) {
+  return 0.5 * *std::min_element(radius.begin(), radius.end());
+}
+
 // Whether a rattler (branch vectors `b` from it to its non-rattler neighbours, sums of radii
 // `reach`) can be moved alone to overlap none of them: the pushes of SeparateRattlers, on one
 // disk with its neighbours held fixed.
 bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
   Vec2 u = Vec2::Zero();
-  for (int pass = 0; pass < 200; ++pass) {
-    const double relax = pass < 5 ? 1.0 : 0.6;
+  for (int pass = 0; pass < kPushPasses; ++pass) {
+    const double relax = PushRelax(pass);
     Vec2 push = Vec2::Zero();
     double worst = 0;
     for (size_t k = 0; k < b.size(); ++k) {
@@ -133,7 +154,7 @@ bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
       if (overlap <= 0) continue;
       worst = std::max(worst, overlap / reach[k]);
       const Vec2 n = d > 0 ? Vec2(r / d) : Vec2(1, 0);
-      push -= (overlap * (1 + 1e-9) + 1e-15) * n;
+      push -= PushGap(overlap) * n;
     }
     if (worst == 0) return true;
     u += relax * push;
@@ -155,7 +176,7 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
   const std::vector<bool>& rattler = sys.rattler();
   // Neighbours within a skin of the rattlers that touch something: a push out of one
   // overlap must not be into another disk.
-  const double skin = 0.5 * *std::min_element(radius.begin(), radius.end());
+  const double skin = RattlerSkin(radius);
   std::map<int, std::vector<std::pair<Vec2, double>>> near;  // rattler → (branch, reach)
   std::set<int> touching;
   for (PairCandidate p : FindPairs(cell, wrapped, radius, skin)) {
@@ -240,13 +261,10 @@ std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, i
 // Disks whose net force or moment (in units of P·d) exceeds `threshold` in `ev`.
 std::vector<int> HotDisks(const ResidualSystem& sys, const Evaluation& ev, double threshold) {
   std::vector<int> hot;
-  const Eigen::VectorXd& r = ev.residual;
   for (int i = 0; i < sys.reference().NumDisks(); ++i) {
     if (sys.rattler()[i]) continue;
-    const int dx = sys.DiskDof(i, 0), dy = sys.DiskDof(i, 1), dt = sys.DiskDof(i, 2);
-    double m = dt >= 0 ? std::abs(r[dt]) : 0.0;
-    if (dx >= 0) m = std::max(m, std::hypot(r[dx], r[dy]));
-    if (m > threshold) hot.push_back(i);
+    const DiskRows d = RowsOf(sys, ev.residual, i);
+    if (std::max(d.force.norm(), std::abs(d.moment)) > threshold) hot.push_back(i);
   }
   return hot;
 }
@@ -498,7 +516,7 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
   // rattler are found once with a skin; pushes are bounded by the overlaps (≪ skin), and the
   // list is rebuilt should a rattler have moved by half the skin.
   const int n = st.NumDisks();
-  const double skin = 0.5 * *std::min_element(st.radius.begin(), st.radius.end());
+  const double skin = RattlerSkin(st.radius);
   std::vector<PairCandidate> pairs;
   std::vector<Vec2> moved_since(n, Vec2::Zero());
   auto find = [&] {
@@ -508,8 +526,8 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
     std::fill(moved_since.begin(), moved_since.end(), Vec2::Zero());
   };
   find();
-  for (int pass = 0; pass < 200 && !pairs.empty(); ++pass) {
-    const double relax = pass < 5 ? 1.0 : 0.6;
+  for (int pass = 0; pass < kPushPasses && !pairs.empty(); ++pass) {
+    const double relax = PushRelax(pass);
     bool moved = false;
     std::vector<Vec2> push(n, Vec2::Zero());
     for (const PairCandidate& p : pairs) {
@@ -518,7 +536,7 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
       const double overlap = st.radius[p.i] + st.radius[p.j] - d;
       if (overlap <= 0) continue;
       const Vec2 nv = d > 0 ? Vec2(b / d) : Vec2(1, 0);
-      const double gap = overlap * (1 + 1e-9) + 1e-15;
+      const double gap = PushGap(overlap);
       if (rattler[p.i] && rattler[p.j]) {
         push[p.i] -= 0.5 * gap * nv;
         push[p.j] += 0.5 * gap * nv;
@@ -668,10 +686,8 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       Eigen::VectorXd wr = ev.residual;
       for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) wr[k] /= ev.area;
       wr.cwiseAbs().maxCoeff(&arg);
-      int disk = -1;
-      for (int i = 0; i < reference.NumDisks() && disk < 0; ++i)
-        for (int c = 0; c < 3; ++c)
-          if (sys->DiskDof(i, c) == arg) disk = i;
+      const std::vector<int> owner = DisksOfColumns(*sys, {arg});
+      const int disk = owner.empty() ? -1 : owner[0];
       std::fprintf(stderr, "      max |r| at dof %d (disk %d) = %.3e:", arg, disk, wr[arg]);
       for (size_t k = 0; k < sys->contacts().size(); ++k) {
         const auto& c = sys->contacts()[k];
