@@ -185,6 +185,67 @@ TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
   EXPECT_GT(asym, 1e-2 * st.params.kn * st.params.mu);
 }
 
+TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
+  // The same driven configuration as the sliding test.
+  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
+  StepLoad load;
+  load.stress_target = Vec3(1.0, 1.0, -0.2);
+  ResidualSystem sys(st, load);
+  int k = 0;
+  for (ResidualContact& c : sys.mutable_contacts()) {
+    if (k++ % 3) continue;
+    const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
+    c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
+  }
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
+  ResidualOptions coulomb;
+  coulomb.geometric = false;
+  Evaluation ec, em, es;
+  SparseMatrix jc, jm, js;
+  sys.Evaluate(x, coulomb, &ec, &jc);
+  ASSERT_GT(ec.n_sliding, 50);
+  // The slip of the return mapping: zero where a contact sticks, beyond the limit where it slides.
+  for (const ContactEvaluation& ce : ec.contacts) {
+    if (!ce.active || !ce.sliding) {
+      EXPECT_EQ(ce.slip, 0.0);
+      continue;
+    }
+    EXPECT_NEAR(st.params.kt * std::abs(ce.delta), st.params.mu * ce.fn, 1e-12 * ce.fn);
+    EXPECT_GT(ce.slip * ce.delta, 0.0);
+  }
+  // Every contact masked: the residual is the Coulomb one, the tangent the sticking one.
+  std::vector<char> all(sys.contacts().size(), 1);
+  ResidualOptions masked = coulomb;
+  masked.stick_tangent = &all;
+  sys.Evaluate(x, masked, &em, &jm);
+  EXPECT_EQ((em.residual - ec.residual).cwiseAbs().maxCoeff(), 0.0);
+  ResidualOptions stick = coulomb;
+  stick.tangential = TangentialLaw::kStick;
+  sys.Evaluate(x, stick, &es, &js);
+  EXPECT_LT(SparseMatrix(jm - js).norm(), 1e-12 * js.norm());
+  EXPECT_GT(SparseMatrix(jm - jc).norm(), 1e-3 * js.norm());
+  // One sliding contact masked: the tangent changes in that contact's rows and columns only.
+  std::vector<char> one(sys.contacts().size(), 0);
+  size_t m = 0;
+  while (!(ec.contacts[m].active && ec.contacts[m].sliding)) ++m;
+  one[m] = 1;
+  masked.stick_tangent = &one;
+  sys.Evaluate(x, masked, &em, &jm);
+  const ResidualContact& c = sys.contacts()[m];
+  std::vector<bool> touched(sys.num_dofs(), false);
+  for (int d : {c.i, c.j})
+    for (int q = 0; q < 3; ++q)
+      if (sys.DiskDof(d, q) >= 0) touched[sys.DiskDof(d, q)] = true;
+  for (int a = 0; a < 3; ++a) touched[sys.StrainDof(a)] = true;
+  const Eigen::MatrixXd diff = Eigen::MatrixXd(SparseMatrix(jm - jc));
+  double outside = 0;
+  for (int r = 0; r < diff.rows(); ++r)
+    for (int q = 0; q < diff.cols(); ++q)
+      if (!touched[r] || !touched[q]) outside = std::max(outside, std::abs(diff(r, q)));
+  EXPECT_EQ(outside, 0.0);
+  EXPECT_GT(diff.cwiseAbs().maxCoeff(), 0.1 * st.params.kt);
+}
+
 TEST(Residual, JacobianMatchesFiniteDifferencesNoFrictionLimit) {
   // kStick ignores the Coulomb limit: δ far beyond it still acts as an elastic spring.
   State st = SqueezedGas(150, 0.87, 13, 3.0, Params());

@@ -69,6 +69,7 @@ Eigen::VectorXd MapUnknowns(const ResidualSystem& from, const Eigen::VectorXd& x
 struct Norms {
   double max = 0;    // max residual / P (the equilibrium criterion of DESIGN §2)
   double merit = 0;  // ½|W r|², stress rows weighted by 1/A
+  int worst_disk = -1;  // the disk with the largest force or moment residual
 };
 
 // The force rows (zero for the pinned disk, which has none) and the moment row of disk i.
@@ -94,7 +95,8 @@ Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) 
     if (sys.rattler()[i]) continue;
     const DiskRows d = RowsOf(sys, r, i);
     pinned += d.force;
-    m = std::max({m, d.force.norm(), std::abs(d.moment)});
+    const double di = std::max(d.force.norm(), std::abs(d.moment));
+    if (di > m) m = di, nm.worst_disk = i;
   }
   m = std::max(m, pinned.norm());
   for (int a = 0; a < 3; ++a)
@@ -256,6 +258,46 @@ std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, i
   }
   std::sort(removed.begin(), removed.end());
   return removed;
+}
+
+// Disks whose active contacts all slide have no rotational (and, with two contacts, no
+// tangential) stiffness in the sliding elements of the generalized Jacobian: the Newton step
+// spins them until the line search fails. For each such disk, its sliding contact with the
+// smallest slip (the one closest to sticking) takes the sticking element. Returns the
+// per-contact mask (empty if no disk needs it).
+std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& ev, const std::set<int>& watch,
+                                   const std::set<int>& banned, std::vector<int>* disks) {
+  disks->clear();
+  const int n = sys.reference().NumDisks();
+  std::vector<int> best(n, -1), sticking(n, 0), active(n, 0);
+  std::vector<double> fmax(n, 0.0);
+  const auto& cs = sys.contacts();
+  double fsum = 0;
+  for (const ContactEvaluation& ce : ev.contacts) fsum += ce.fn;
+  const double fmin = 1e-2 * fsum / std::max(1, ev.n_active);
+  for (size_t k = 0; k < cs.size(); ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    if (!ce.active) continue;
+    fmax[cs[k].i] = std::max(fmax[cs[k].i], ce.fn);
+    fmax[cs[k].j] = std::max(fmax[cs[k].j], ce.fn);
+    for (int d : {cs[k].i, cs[k].j}) {
+      ++active[d];
+      if (!ce.sliding) {
+        ++sticking[d];
+      } else if (best[d] < 0 || std::abs(ce.slip) < std::abs(ev.contacts[best[d]].slip)) {
+        best[d] = static_cast<int>(k);
+      }
+    }
+  }
+  std::vector<char> mask;
+  for (int i = 0; i < n; ++i) {
+    if (sys.rattler()[i] || active[i] == 0 || sticking[i] > 0 || best[i] < 0 || banned.count(i)) continue;
+    if (fmax[i] < fmin && !watch.count(i)) continue;  // a near-rattler: only where Newton stalled
+    if (mask.empty()) mask.assign(cs.size(), 0);
+    mask[best[i]] = 1;
+    disks->push_back(i);
+  }
+  return mask;
 }
 
 // Disks whose net force or moment (in units of P·d) exceeds `threshold` in `ev`.
@@ -661,23 +703,29 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     if (n1.max < n0.max) x = y;
   }
   int structural_changes = 0;
+  std::set<int> spin_watch;  // disks where Newton stalled: spinning-disk tangent at any force
+  std::set<int> spin_banned;  // disks whose spinning-disk tangent made a line search fail
+  std::vector<int> spin_disks;  // the disks with the spinning-disk tangent at this iteration
   double prev_merit = 0;  // merit at the previous linear solve (inexact Newton forcing term)
   Eigen::VectorXd kink_dir;  // set after a failed line search: one-sided tangent along it
   int kink_retries = 0;
   bool converged = false;
   bool at_floor = false;  // the line search stalled at a residual below 2·tol (rounding floor)
   for (int it = 0; it <= o.max_iterations; ++it) {
-    if (kink_dir.size() == sys->num_dofs()) {
-      // One-sided tangent: the contacts at a Coulomb limit (or at opening) take the status
-      // they have a little way along the last direction, where the merit could not decrease
-      // (at a kink, the element of the generalized Jacobian taken at x need not be the one
-      // on the side the step goes to).
-      Evaluation ahead;
-      sys->Evaluate(x + 1e-3 * kink_dir, ro, &ahead, &jac);
-      sys->Evaluate(x, ro, &ev, nullptr);
+    {
+      // One-sided tangent after a failed line search: the contacts at a Coulomb limit (or at
+      // opening) take the status they have a little way along the last direction, where the
+      // merit could not decrease (at a kink, the element of the generalized Jacobian taken at
+      // x need not be the one on the side the step goes to).
+      const bool one_sided = kink_dir.size() == sys->num_dofs();
+      const Eigen::VectorXd x_tangent = one_sided ? Eigen::VectorXd(x + 1e-3 * kink_dir) : x;
       kink_dir.resize(0);
-    } else {
-      sys->Evaluate(x, ro, &ev, &jac);
+      sys->Evaluate(x, ro, &ev, nullptr);
+      const std::vector<char> mask = SpinningDiskMask(*sys, ev, spin_watch, spin_banned, &spin_disks);
+      ResidualOptions rt = ro;
+      if (!mask.empty()) rt.stick_tangent = &mask;
+      Evaluation at;
+      sys->Evaluate(x_tangent, rt, one_sided ? &at : &ev, &jac);
     }
     Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
@@ -879,6 +927,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       alpha *= 0.5;
     }
     res.iterations = it + 1;
+    if (!retry && nm.worst_disk >= 0 && (!accepted || alpha < 1)) spin_watch.insert(nm.worst_disk);
     if (retry) continue;
     if (accepted && alpha == 1.0) {
       for (auto d = damping.begin(); d != damping.end();) {
@@ -894,6 +943,12 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     if (!accepted && nm.max < 2 * o.tol) {
       at_floor = true;
+      continue;
+    }
+    if (!accepted && !spin_disks.empty()) {
+      // The sticking element taken for a spinning disk is not the derivative where the
+      // contact keeps sliding: retry with the exact tangent there.
+      spin_banned.insert(spin_disks.begin(), spin_disks.end());
       continue;
     }
     if (!accepted && !damping.empty()) {

@@ -117,6 +117,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   const double min_dt = std::ldexp(1.0, -o.max_halvings);
   const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
   int easy = 0;
+  int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
   std::vector<Vec3> imbalance;  // per disk: residual rows of `start` at its own stress
@@ -188,8 +189,15 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       last_load = inc;
       last_valid = true;
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
+      stuck = 0;
     } else {
       easy = 0;
+      // Newton that never got below 30 % of its start residual: the difficulty is at the
+      // start of the sub-step (a near-critical state), not in its length, and halving repeats
+      // the same failure. After two such failures in a row, the sub-step is divided by 16
+      // (not below 2·min_dt, so that the last tries still halve).
+      const bool no_progress = sub.history.size() > 1 && sub.history.back() > 0.3 * sub.history.front();
+      stuck = no_progress ? stuck + 1 : 0;
       ++s.n_rejected_substeps;
       if (dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure) {
         s.status = sub.status;
@@ -202,7 +210,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         s.message = os.str();
         break;
       }
-      dt *= 0.5;
+      dt = stuck >= 2 ? std::max(dt / 16, std::min(0.5 * dt, 2 * min_dt)) : 0.5 * dt;
     }
     if (s.n_substeps + s.n_rejected_substeps >= o.max_substeps && t < 1.0) {
       s.status = StepSummary::Status::kNoConvergence;

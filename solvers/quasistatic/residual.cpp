@@ -219,6 +219,7 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
       ce.delta = tr.delta;
       sliding = tr.sliding;
       sign = ft > 0 ? 1.0 : -1.0;
+      ce.slip = delta_trial - tr.delta;
     }
     ce.fn = fn;
     ce.ft = ft;
@@ -253,7 +254,8 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
     // d(w·t)/db = (1 − w·n/d) tᵀ, since dt/db = −n tᵀ/d.
     const double stretch = geometric ? 1.0 - w.dot(g.n) / g.distance : 1.0;
     const Row9 ddelta = stretch * g.t.transpose() * db - drho;
-    const Row9 dft = (stick || !sliding) ? Row9(-p.kt * ddelta) : Row9(sign * p.mu * dfn);
+    const bool stick_element = stick || !sliding || (options.stick_tangent && (*options.stick_tangent)[ci]);
+    const Row9 dft = stick_element ? Row9(-p.kt * ddelta) : Row9(sign * p.mu * dfn);
     Mat29 df = g.n * dfn + g.t * dft;
     if (geometric) {
       const Row9 dangle = g.t.transpose() * db / g.distance;  // dn = t·dangle, dt = −n·dangle

@@ -52,6 +52,11 @@ struct ResidualOptions {
   // only on the contact list and the dofs (a solver's symbolic analysis can be reused while
   // contacts open, close and slide). Assembled into a cached pattern, without sorting.
   bool fixed_pattern = false;
+  // Optional, per contact of the system (parallel to contacts()): 1 takes the sticking
+  // element of the generalized Jacobian for that contact even where it slides. The residual
+  // is unchanged. Newton uses it for disks whose contacts all slide (their tangent has no
+  // rotational stiffness).
+  const std::vector<char>* stick_tangent = nullptr;
 };
 
 // The load of one step, per 3-vector component (11, 22, 12).
@@ -85,6 +90,7 @@ struct ContactEvaluation {
   bool active = false;  // h_c > 0 (an open contact carries nothing)
   double fn = 0, ft = 0;  // forces on j along n, t (P·d)
   double delta = 0;       // elastic tangential displacement after the return mapping
+  double slip = 0;        // trial − delta: the slip of the return mapping (0 if sticking)
   bool sliding = false;
 };
 
