@@ -40,9 +40,20 @@ class Builder {
   }
   std::vector<bool>& rattler() { return rattler_; }
   std::vector<ResidualContact>& formed() { return formed_; }
+  // A disk taken out at an iterate keeps the position it had there (reduced coordinates,
+  // moving affinely from then on), not its affine position from the reference: back at the
+  // latter it would overlap the neighbours that moved meanwhile and look wedged.
+  // Its contacts formed during the sub-step are dropped (their geometry refers to the old
+  // position; if the disk rejoins, its overlaps are found again, with δ = 0).
+  void KeepPosition(int i, const Vec2& reduced) {
+    reference_.s[i] = reduced;
+    formed_.erase(std::remove_if(formed_.begin(), formed_.end(),
+                                 [i](const ResidualContact& c) { return c.i == i || c.j == i; }),
+                  formed_.end());
+  }
 
  private:
-  const State& reference_;
+  State reference_;
   StepLoad load_;
   std::vector<bool> rattler_;
   std::vector<ResidualContact> formed_;
@@ -266,8 +277,8 @@ std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, i
 // smallest slip (the one closest to sticking) takes the sticking element. Returns the
 // per-contact mask (empty if no disk needs it).
 std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& ev, const std::set<int>& watch,
-                                   const std::set<int>& banned, std::vector<int>* disks) {
-  disks->clear();
+                                   const std::set<int>& banned, std::vector<int>* contacts) {
+  contacts->clear();
   const int n = sys.reference().NumDisks();
   std::vector<int> best(n, -1), sticking(n, 0), active(n, 0);
   std::vector<double> fmax(n, 0.0);
@@ -284,6 +295,8 @@ std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& 
       ++active[d];
       if (!ce.sliding) {
         ++sticking[d];
+      } else if (banned.count(static_cast<int>(k))) {
+        continue;  // this contact's sticking element failed a line search: next candidate
       } else if (best[d] < 0 || std::abs(ce.slip) < std::abs(ev.contacts[best[d]].slip)) {
         best[d] = static_cast<int>(k);
       }
@@ -291,11 +304,11 @@ std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& 
   }
   std::vector<char> mask;
   for (int i = 0; i < n; ++i) {
-    if (sys.rattler()[i] || active[i] == 0 || sticking[i] > 0 || best[i] < 0 || banned.count(i)) continue;
+    if (sys.rattler()[i] || active[i] == 0 || sticking[i] > 0 || best[i] < 0) continue;
     if (fmax[i] < fmin && !watch.count(i)) continue;  // a near-rattler: only where Newton stalled
     if (mask.empty()) mask.assign(cs.size(), 0);
     mask[best[i]] = 1;
-    disks->push_back(i);
+    contacts->push_back(best[i]);
   }
   return mask;
 }
@@ -664,6 +677,11 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   std::map<int, double> mechanism;  // disk → regularisation level (fraction of K_N)
   std::map<int, double> damping;    // disk → local damping of overshooting disks (fraction of K_N)
   auto rebuild = [&](const std::vector<int>& remove, const std::vector<int>& join) {
+    if (!remove.empty()) {
+      Cell cell;
+      const std::vector<Vec2> current = CurrentReduced(*sys, x, &cell);
+      for (int i : remove) builder.KeepPosition(i, current[i]);
+    }
     for (int i : remove) builder.rattler()[i] = true, ++flips[i];
     for (int i : join) builder.rattler()[i] = false, ++flips[i];
     auto next = builder.Build();
@@ -704,8 +722,8 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   }
   int structural_changes = 0;
   std::set<int> spin_watch;  // disks where Newton stalled: spinning-disk tangent at any force
-  std::set<int> spin_banned;  // disks whose spinning-disk tangent made a line search fail
-  std::vector<int> spin_disks;  // the disks with the spinning-disk tangent at this iteration
+  std::set<int> spin_banned;  // contacts whose sticking element made a line search fail
+  std::vector<int> spin_contacts;  // the contacts with the sticking element at this iteration
   double prev_merit = 0;  // merit at the previous linear solve (inexact Newton forcing term)
   Eigen::VectorXd kink_dir;  // set after a failed line search: one-sided tangent along it
   int kink_retries = 0;
@@ -721,7 +739,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       const Eigen::VectorXd x_tangent = one_sided ? Eigen::VectorXd(x + 1e-3 * kink_dir) : x;
       kink_dir.resize(0);
       sys->Evaluate(x, ro, &ev, nullptr);
-      const std::vector<char> mask = SpinningDiskMask(*sys, ev, spin_watch, spin_banned, &spin_disks);
+      const std::vector<char> mask = SpinningDiskMask(*sys, ev, spin_watch, spin_banned, &spin_contacts);
       ResidualOptions rt = ro;
       if (!mask.empty()) rt.stick_tangent = &mask;
       Evaluation at;
@@ -945,10 +963,11 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       at_floor = true;
       continue;
     }
-    if (!accepted && !spin_disks.empty()) {
+    if (!accepted && !spin_contacts.empty()) {
       // The sticking element taken for a spinning disk is not the derivative where the
-      // contact keeps sliding: retry with the exact tangent there.
-      spin_banned.insert(spin_disks.begin(), spin_disks.end());
+      // contact keeps sliding: retry with the disk's next candidate (the exact tangent once
+      // all its contacts have failed).
+      spin_banned.insert(spin_contacts.begin(), spin_contacts.end());
       continue;
     }
     if (!accepted && !damping.empty()) {
@@ -964,7 +983,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     }
     if (!accepted) {
       res.status = StepSummary::Status::kNoConvergence;
-      res.message = "line search failed at residual " + std::to_string(nm.max);
+      res.message = "line search failed at residual " + FormatNumber(nm.max);
       return res;
     }
   }
