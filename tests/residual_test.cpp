@@ -51,6 +51,16 @@ Eigen::VectorXd RandomIncrement(int n, double scale, std::uint64_t seed) {
   return x;
 }
 
+// Every third contact of `sys` driven far past the Coulomb limit (trial |F_T| = 2 μ F_N).
+void DriveEveryThirdContactPastTheLimit(const State& st, ResidualSystem* sys) {
+  int k = 0;
+  for (ResidualContact& c : sys->mutable_contacts()) {
+    if (k++ % 3) continue;
+    const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
+    c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
+  }
+}
+
 // Max over entries of |J_ij − J_fd,ij| / max_k |J_ik| (each row on its own scale: force rows,
 // moment rows and stress rows differ by orders of magnitude), J_fd the central difference of
 // r, column by column.
@@ -162,13 +172,7 @@ TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
   load.stress_target = Vec3(1.0, 0.0, -0.2);
   load.strain = Vec3(0.0, 2e-3, 0.0);
   ResidualSystem sys(st, load);
-  // Every third contact driven far past the Coulomb limit (trial |F_T| = 2 μ F_N).
-  int k = 0;
-  for (ResidualContact& c : sys.mutable_contacts()) {
-    if (k++ % 3) continue;
-    const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
-    c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
-  }
+  DriveEveryThirdContactPastTheLimit(st, &sys);
   EXPECT_EQ(sys.StrainDof(1), -1);
   const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
   ResidualOptions opt;
@@ -191,12 +195,7 @@ TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   StepLoad load;
   load.stress_target = Vec3(1.0, 1.0, -0.2);
   ResidualSystem sys(st, load);
-  int k = 0;
-  for (ResidualContact& c : sys.mutable_contacts()) {
-    if (k++ % 3) continue;
-    const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
-    c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
-  }
+  DriveEveryThirdContactPastTheLimit(st, &sys);
   const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
   ResidualOptions coulomb;
   coulomb.geometric = false;
