@@ -118,6 +118,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
+  bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
   std::vector<Vec3> imbalance;  // per disk: residual rows of `start` at its own stress
@@ -190,6 +191,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       last_valid = true;
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
       stuck = 0;
+      unloaded = false;
     } else {
       easy = 0;
       // Newton that never got below 30 % of its start residual: the difficulty is at the
@@ -198,6 +200,38 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       // (not below 2·min_dt, so that the last tries still halve).
       const bool no_progress = sub.history.size() > 1 && sub.history.back() > 0.3 * sub.history.front();
       stuck = no_progress ? stuck + 1 : 0;
+      if (stuck == 2 && !unloaded) {
+        // Stuck at the start: the contacts that slid into `cur` sit exactly on their Coulomb
+        // limit, where rounding picks their element of the generalized Jacobian. A small
+        // unloading (10⁻³ of this sub-step's increment, back along it) brings them inside the
+        // cone; the next sub-step reloads from there.
+        StepLoad back = load;
+        const double t0 = t;
+        for (int a = 0; a < 3; ++a) {
+          if (control.stress_controlled[a]) {
+            const double at_t = sigma_in[a] + t0 * (control.stress_target[a] - sigma_in[a]);
+            back.stress_target[a] = at_t - 1e-3 * (load.stress_target[a] - at_t);
+          } else {
+            back.strain[a] = -1e-3 * load.strain[a];
+          }
+        }
+        if (!imbalance.empty()) {
+          back.disk_offset.resize(imbalance.size());
+          for (size_t i = 0; i < imbalance.size(); ++i) back.disk_offset[i] = (1.0 - t0) * imbalance[i];
+        }
+        quasistatic::SubstepResult u = quasistatic::SolveSubstep(cur, rattler, back, inner, solvers, {});
+        s.iterations += u.iterations;
+        s.linear_solves += u.linear_solves;
+        unloaded = true;
+        if (o.verbosity >= 1) std::fprintf(stderr, "  unloading at %.6g: %s, %d iterations\n", t0, ToString(u.status), u.iterations);
+        if (u.status == StepSummary::Status::kConverged) {
+          cur = std::move(u.state);
+          rattler = std::move(u.rattler);
+          last_valid = false;
+          ++s.n_rejected_substeps;
+          continue;
+        }
+      }
       ++s.n_rejected_substeps;
       if (dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure) {
         s.status = sub.status;
