@@ -203,16 +203,16 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       if (stuck == 2 && !unloaded) {
         // Stuck at the start: the contacts that slid into `cur` sit exactly on their Coulomb
         // limit, where rounding picks their element of the generalized Jacobian. A small
-        // unloading (10⁻³ of this sub-step's increment, back along it) brings them inside the
+        // unloading (10⁻² of this sub-step's increment, back along it) brings them inside the
         // cone; the next sub-step reloads from there.
         StepLoad back = load;
         const double t0 = t;
         for (int a = 0; a < 3; ++a) {
           if (control.stress_controlled[a]) {
             const double at_t = sigma_in[a] + t0 * (control.stress_target[a] - sigma_in[a]);
-            back.stress_target[a] = at_t - 1e-3 * (load.stress_target[a] - at_t);
+            back.stress_target[a] = at_t - 1e-2 * (load.stress_target[a] - at_t);
           } else {
-            back.strain[a] = -1e-3 * load.strain[a];
+            back.strain[a] = -1e-2 * load.strain[a];
           }
         }
         if (!imbalance.empty()) {
