@@ -228,7 +228,14 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
           cur = std::move(u.state);
           rattler = std::move(u.rattler);
           last_valid = false;
-          ++s.n_rejected_substeps;
+          ++s.n_rejected_substeps;  // the stuck sub-step
+          ++s.n_substeps;           // the unloading, part of the path
+          s.n_rattlers_removed += u.removed;
+          s.n_rattlers_rejoined += u.rejoined;
+          s.n_mechanism_disks += u.mechanism_disks;
+          MergeSlips(r.slips, u.slips);
+          s.warnings.push_back("stuck at load fraction " + FormatNumber(t0) + ": unloaded by 10^-2 of the sub-step (" +
+                               FormatNumber(dt) + " of the step) and reloaded");
           continue;
         }
       }

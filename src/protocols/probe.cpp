@@ -281,6 +281,10 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
       }
       rows.push_back(r);
     }
+    for (const PathRecord& rec : path.records)  // e.g. an unload–reload retry on the way
+      for (const std::string& w : rec.summary.warnings)
+        out.warnings.push_back("direction " + std::to_string(d) + " (" + dir.label + "), k = " +
+                               Format("%g", rec.amplitude) + ": " + w);
     if (!path.summary.ok()) {
       ++out.n_failed;
       out.warnings.push_back("direction " + std::to_string(d) + " (" + dir.label + "): " +
