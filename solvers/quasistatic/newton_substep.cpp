@@ -280,7 +280,7 @@ std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& 
                                    const std::set<int>& banned, std::vector<int>* contacts) {
   contacts->clear();
   const int n = sys.reference().NumDisks();
-  std::vector<int> best(n, -1), sticking(n, 0), active(n, 0);
+  std::vector<int> best(n, -1), sticking(n, 0);
   std::vector<double> fmax(n, 0.0);
   const auto& cs = sys.contacts();
   double fsum = 0;
@@ -289,10 +289,8 @@ std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& 
   for (size_t k = 0; k < cs.size(); ++k) {
     const ContactEvaluation& ce = ev.contacts[k];
     if (!ce.active) continue;
-    fmax[cs[k].i] = std::max(fmax[cs[k].i], ce.fn);
-    fmax[cs[k].j] = std::max(fmax[cs[k].j], ce.fn);
     for (int d : {cs[k].i, cs[k].j}) {
-      ++active[d];
+      fmax[d] = std::max(fmax[d], ce.fn);
       if (!ce.sliding) {
         ++sticking[d];
       } else if (banned.count(static_cast<int>(k))) {
@@ -304,7 +302,7 @@ std::vector<char> SpinningDiskMask(const ResidualSystem& sys, const Evaluation& 
   }
   std::vector<char> mask;
   for (int i = 0; i < n; ++i) {
-    if (sys.rattler()[i] || active[i] == 0 || sticking[i] > 0 || best[i] < 0) continue;
+    if (sys.rattler()[i] || sticking[i] > 0 || best[i] < 0) continue;  // best < 0: no candidate
     if (fmax[i] < fmin && !watch.count(i)) continue;  // a near-rattler: only where Newton stalled
     if (mask.empty()) mask.assign(cs.size(), 0);
     mask[best[i]] = 1;
@@ -735,15 +733,17 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       // opening) take the status they have a little way along the last direction, where the
       // merit could not decrease (at a kink, the element of the generalized Jacobian taken at
       // x need not be the one on the side the step goes to).
+      // The tangent is evaluated a second time only when it differs from the plain one at x.
       const bool one_sided = kink_dir.size() == sys->num_dofs();
-      const Eigen::VectorXd x_tangent = one_sided ? Eigen::VectorXd(x + 1e-3 * kink_dir) : x;
-      kink_dir.resize(0);
-      sys->Evaluate(x, ro, &ev, nullptr);
+      sys->Evaluate(x, ro, &ev, one_sided ? nullptr : &jac);
       const std::vector<char> mask = SpinningDiskMask(*sys, ev, spin_watch, spin_banned, &spin_contacts);
-      ResidualOptions rt = ro;
-      if (!mask.empty()) rt.stick_tangent = &mask;
-      Evaluation at;
-      sys->Evaluate(x_tangent, rt, one_sided ? &at : &ev, &jac);
+      if (one_sided || !mask.empty()) {
+        ResidualOptions rt = ro;
+        if (!mask.empty()) rt.stick_tangent = &mask;
+        Evaluation at;
+        sys->Evaluate(one_sided ? Eigen::VectorXd(x + 1e-3 * kink_dir) : x, rt, &at, &jac);
+      }
+      kink_dir.resize(0);
     }
     Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
@@ -800,9 +800,10 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
       if (!o.remove_rattlers) join.clear();
       // No flip limit on joining: a wedged rattler left out would load its cage from outside
-      // the system. (Rattlers move affinely, so a disk peeled at a converged iterate where it
-      // touched with no force can be wedged again at the next one.) The limit on peeling
-      // (flips ≥ 3) ends the cycle with the disk in the system.
+      // the system. (A peeled disk moves affinely from where it was taken out while its
+      // neighbours keep moving, so a disk peeled at a converged iterate where it touched with
+      // no force can be wedged at the next one.) The limit on peeling (flips ≥ 3) ends the
+      // cycle with the disk in the system.
       if ((added > 0 || !join.empty()) && structural_changes < 50) {
         ++structural_changes;
         res.rejoined += static_cast<int>(join.size());

@@ -165,6 +165,16 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         guess.scale = n1 / n0;
       }
     }
+    // A converged sub-step becomes the current state; its counts and slips join the step's.
+    auto take = [&](quasistatic::SubstepResult& done) {
+      cur = std::move(done.state);
+      rattler = std::move(done.rattler);
+      ++s.n_substeps;
+      s.n_rattlers_removed += done.removed;
+      s.n_rattlers_rejoined += done.rejoined;
+      s.n_mechanism_disks += done.mechanism_disks;
+      MergeSlips(r.slips, done.slips);
+    };
     quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
@@ -176,14 +186,8 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       std::fprintf(stderr, "  sub-step [%.6g, %.6g]: %s, %d iterations, %d status changes%s\n", t, t1,
                    ToString(sub.status), sub.iterations, sub.status_changes, many_changes ? " (halved)" : "");
     if (sub.status == StepSummary::Status::kConverged && !many_changes) {
-      cur = std::move(sub.state);
-      rattler = std::move(sub.rattler);
+      take(sub);
       t = t1;
-      ++s.n_substeps;
-      s.n_rattlers_removed += sub.removed;
-      s.n_rattlers_rejoined += sub.rejoined;
-      s.n_mechanism_disks += sub.mechanism_disks;
-      MergeSlips(r.slips, sub.slips);
       last.du = std::move(sub.du);
       last.dtheta = std::move(sub.dtheta);
       last.dstrain = sub.dstrain;
@@ -206,10 +210,9 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         // unloading (10⁻² of this sub-step's increment, back along it) brings them inside the
         // cone; the next sub-step reloads from there.
         StepLoad back = load;
-        const double t0 = t;
         for (int a = 0; a < 3; ++a) {
           if (control.stress_controlled[a]) {
-            const double at_t = sigma_in[a] + t0 * (control.stress_target[a] - sigma_in[a]);
+            const double at_t = sigma_in[a] + t * (control.stress_target[a] - sigma_in[a]);
             back.stress_target[a] = at_t - 1e-2 * (load.stress_target[a] - at_t);
           } else {
             back.strain[a] = -1e-2 * load.strain[a];
@@ -217,24 +220,18 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         }
         if (!imbalance.empty()) {
           back.disk_offset.resize(imbalance.size());
-          for (size_t i = 0; i < imbalance.size(); ++i) back.disk_offset[i] = (1.0 - t0) * imbalance[i];
+          for (size_t i = 0; i < imbalance.size(); ++i) back.disk_offset[i] = (1.0 - t) * imbalance[i];
         }
         quasistatic::SubstepResult u = quasistatic::SolveSubstep(cur, rattler, back, inner, solvers, {});
         s.iterations += u.iterations;
         s.linear_solves += u.linear_solves;
         unloaded = true;
-        if (o.verbosity >= 1) std::fprintf(stderr, "  unloading at %.6g: %s, %d iterations\n", t0, ToString(u.status), u.iterations);
+        if (o.verbosity >= 1) std::fprintf(stderr, "  unloading at %.6g: %s, %d iterations\n", t, ToString(u.status), u.iterations);
         if (u.status == StepSummary::Status::kConverged) {
-          cur = std::move(u.state);
-          rattler = std::move(u.rattler);
+          take(u);  // the unloading is part of the path
           last_valid = false;
           ++s.n_rejected_substeps;  // the stuck sub-step
-          ++s.n_substeps;           // the unloading, part of the path
-          s.n_rattlers_removed += u.removed;
-          s.n_rattlers_rejoined += u.rejoined;
-          s.n_mechanism_disks += u.mechanism_disks;
-          MergeSlips(r.slips, u.slips);
-          s.warnings.push_back("stuck at load fraction " + FormatNumber(t0) + ": unloaded by 10^-2 of the sub-step (" +
+          s.warnings.push_back("stuck at load fraction " + FormatNumber(t) + ": unloaded by 10^-2 of the sub-step (" +
                                FormatNumber(dt) + " of the step) and reloaded");
           continue;
         }
