@@ -173,6 +173,31 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
   EXPECT_LT((a.strain - b.strain).norm(), 1e-3 * a.strain.norm());
 }
 
+// A sub-step rejected twice in a row is retried with the watchdog (full Newton steps). An
+// iteration budget of 3 makes the sub-steps of this deviatoric step fail repeatedly; the
+// retries must reach the equilibrium of the unconstrained solve (same bound as sub-step
+// refinement: the path is resolved differently, the friction law is path dependent).
+TEST(QuasistaticPacking, WatchdogRetriesReachTheSameEquilibrium) {
+  const State& st = testing::QsPacking();
+  const Vec3 target = StressVec3(st) + Vec3(-0.04, 0.04, 0.0);
+  const StepResult ref = SolveStep(st, StressStep(target), Options());
+  QuasistaticOptions tight = Options();
+  tight.max_iterations = 3;
+  const StepResult a = SolveStep(st, StressStep(target), tight);
+  tight.retry_watchdog_steps = 0;
+  const StepResult b = SolveStep(st, StressStep(target), tight);
+  std::printf("reference: %s\nretry watchdog: %s\nwithout: %s\n", ref.summary.BriefReport().c_str(),
+              a.summary.BriefReport().c_str(), b.summary.BriefReport().c_str());
+  ASSERT_TRUE(ref.summary.ok());
+  ASSERT_TRUE(a.summary.ok()) << a.summary.FullReport();
+  EXPECT_GT(a.summary.n_rejected_substeps, 1);
+  EXPECT_GT(a.summary.n_watchdog_substeps, 0);
+  EXPECT_EQ(b.summary.n_watchdog_substeps, 0);
+  EXPECT_LT(a.summary.residuals.Max(), 1e-10);
+  EXPECT_GT(a.summary.n_sliding, 0);
+  EXPECT_LT((a.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
+}
+
 // Unloading part of the network (σ11 decreased): weak contacts open within the first
 // amplitudes; the solver converges through it and reports the counts.
 TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {

@@ -118,6 +118,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
+  int rejected_in_row = 0;  // consecutive rejected sub-steps (retry watchdog)
   bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
@@ -175,6 +176,8 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       s.n_mechanism_disks += done.mechanism_disks;
       MergeSlips(r.slips, done.slips);
     };
+    const bool watchdog_retry = o.retry_watchdog_steps > 0 && rejected_in_row >= o.retry_watchdog_after;
+    inner.watchdog_steps = watchdog_retry ? std::max(o.watchdog_steps, o.retry_watchdog_steps) : o.watchdog_steps;
     quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
@@ -196,8 +199,11 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
       stuck = 0;
       unloaded = false;
+      rejected_in_row = 0;
+      s.n_watchdog_substeps += watchdog_retry;
     } else {
       easy = 0;
+      ++rejected_in_row;
       // Newton that never got below 30 % of its start residual: the difficulty is at the
       // start of the sub-step (a near-critical state), not in its length, and halving repeats
       // the same failure. After two such failures in a row, the sub-step is divided by 16
@@ -359,6 +365,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.residual_history.insert(total.residual_history.end(), s.residual_history.begin(), s.residual_history.end());
     total.n_substeps += s.n_substeps;
     total.n_rejected_substeps += s.n_rejected_substeps;
+    total.n_watchdog_substeps += s.n_watchdog_substeps;
     total.n_rattlers_removed += s.n_rattlers_removed;
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
     total.n_mechanism_disks += s.n_mechanism_disks;

@@ -69,6 +69,14 @@ struct QuasistaticOptions {
   // Watchdog: full Newton steps allowed to raise the merit, at most this many in a row
   // without a new best (then back to the best iterate and monotone line search). 0: off.
   int watchdog_steps = 0;        // (≥ 0)
+  // The watchdog for a sub-step retried after `retry_watchdog_after` consecutive rejections
+  // (with `retry_watchdog_steps` free steps; 0: never). Near a stress peak, hundreds of
+  // contacts reach their Coulomb limit in one sub-step, and the monotone line search lets
+  // only a few of them do so per iteration, until the iteration budget runs out at every
+  // sub-step length; full steps find the sliding set in a few iterations. Elsewhere they
+  // cost iterations, hence only on retries.
+  int retry_watchdog_steps = 4;  // (≥ 0)
+  int retry_watchdog_after = 2;  // (≥ 1)
   // Predictor: each sub-step's Newton starts from the previous sub-step's increment (of the
   // same step, or of the previous amplitude of a path), scaled to the load increment, when
   // the load moves in the same direction and the prediction has a lower max residual than x = 0.
@@ -121,6 +129,7 @@ struct StepSummary {
   std::vector<double> residual_history;  // max residual (P·d) after each iteration, all sub-steps
   int n_substeps = 0;                    // accepted sub-steps
   int n_rejected_substeps = 0;           // halved sub-steps
+  int n_watchdog_substeps = 0;           // accepted sub-steps solved with the retry watchdog
   int n_sliding = 0;                     // sliding contacts at the end
   int n_slid = 0;                        // contacts that slid at some sub-step
   int n_opened = 0;                      // contacts of the input that opened

@@ -56,6 +56,8 @@ void QuasistaticOptions::Validate() const {
   Require(easy_iterations >= 1, Field("easy_iterations", easy_iterations, "must be >= 1"));
   Require(max_line_search > 0, Field("max_line_search", max_line_search, "must be > 0"));
   Require(watchdog_steps >= 0, Field("watchdog_steps", watchdog_steps, "must be >= 0"));
+  Require(retry_watchdog_steps >= 0, Field("retry_watchdog_steps", retry_watchdog_steps, "must be >= 0"));
+  Require(retry_watchdog_after >= 1, Field("retry_watchdog_after", retry_watchdog_after, "must be >= 1"));
   Require(max_krylov_iterations >= 1 && max_krylov_iterations <= 500,
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
   Require(armijo > 0 && armijo < 0.5, Field("armijo", armijo, "must be in (0, 0.5)"));
@@ -97,7 +99,8 @@ std::string StepSummary::FullReport() const {
   os << "  Newton iterations: " << iterations << ", linear solves: " << linear_solves
      << ", factorizations: " << factorizations << ", symbolic analyses: " << symbolic_analyses
      << ", GMRES iterations: " << krylov_iterations << "\n";
-  os << "  sub-steps: " << n_substeps << " accepted, " << n_rejected_substeps << " rejected\n";
+  os << "  sub-steps: " << n_substeps << " accepted (" << n_watchdog_substeps << " of them with the retry watchdog), "
+     << n_rejected_substeps << " rejected\n";
   os << "  contacts: " << n_sliding << " sliding at the end, " << n_slid << " slid, " << n_opened << " opened, "
      << n_created << " created\n";
   os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined; "
