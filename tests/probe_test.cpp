@@ -227,6 +227,9 @@ TEST(ProbeCli, PolishWarnsAndProbes) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("warning"), std::string::npos);
   EXPECT_NE(r.err.find("polished to"), std::string::npos);
+  // The quasistatic polish: a DEM relaxation to 10⁻⁸ first, then Newton.
+  EXPECT_NE(r.err.find("relaxed by the DEM to"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("then by the quasistatic solver"), std::string::npos) << r.err;
   const auto rows = ReadProbeTable(out);
   ASSERT_EQ(rows.size(), 4u);
   for (const auto& row : rows) EXPECT_EQ(row.status, "converged");

@@ -19,6 +19,9 @@ namespace granprobe {
 
 namespace {
 
+// The DEM relaxes a state to this residual before the quasistatic polish (RunProbes).
+constexpr double kPrePolishTol = 1e-8;
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
@@ -182,23 +185,45 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
     const std::string what = "state " + options.state_id + " is not in equilibrium to --tol " + Format("%.3g", tol) +
                              ": " + Format("max|F| %.3g P.d, max|M| %.3g P.d^2", r0.max_force, r0.max_moment);
     Require(options.polish, what + " (equilibrate it first, or pass --polish)");
-    if (options.solver == ProbeSolver::kDem) {
+    // DEM relaxation (the engine's tuned drag) to `relax_tol`: the whole polish of the explicit
+    // solver, the first stage of the others.
+    auto relax = [&](State& st, double relax_tol) {
       DemSolverOptions dso;
       dso.relaxation = options.dem.dem;
       dso.check_every = options.dem.check_every;
       DemSolver engine(dso);
       EquilibrateOptions eo;
-      eo.tol = tol;
+      eo.tol = relax_tol;
       eo.max_steps = options.dem.max_steps;
-      const AdvanceSummary a = Equilibrate(s0, engine, eo);
+      return Equilibrate(st, engine, eo);
+    };
+    std::string how;  // what the polish did
+    if (options.solver == ProbeSolver::kDem) {
+      const AdvanceSummary a = relax(s0, tol);
+      how = "relaxed by the DEM (" + std::to_string(a.steps) + " steps)";
       Require(a.ok(), what + "; polishing by DEM relaxation failed: " + a.BriefReport());
     } else {
+      // Quasistatic and Ipopt: the DEM first relaxes the state to kPrePolishTol, then the
+      // quasistatic polish takes it to tol. Near a stress peak the quasistatic polish of a
+      // 10⁻⁴ DEM state crawls (hundreds of contacts cross their Coulomb limit along its
+      // path: 593 s on the 5600-disk 1.8 stop, against 10 s + 42 s this way); elsewhere the
+      // relaxation costs a few seconds (2.8 s at 5600 disks). A relaxation that does not
+      // converge is kept only if it lowered the residual.
+      State relaxed = s0;
+      const AdvanceSummary a = relax(relaxed, std::max(tol, kPrePolishTol));
+      const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
+      if (a.ok() || relaxed_residual < r0.Max()) s0 = std::move(relaxed);
+      how = "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) + " steps)";
+      if (!a.ok())
+        out.warnings.push_back("the DEM relaxation before the quasistatic polish did not converge (" + a.BriefReport() +
+                               ")" + (relaxed_residual < r0.Max() ? "; its state is polished" : "; the input is polished"));
       const StepResult p = Polish(s0, q);
       Require(p.summary.ok(), what + "; polishing failed: " + p.summary.BriefReport());
       s0 = p.state;
+      how += ", then by the quasistatic solver (" + std::to_string(p.summary.iterations) + " Newton iterations)";
     }
     const Residuals r1 = ComputeResiduals(s0, FindRattlers(s0));
-    out.warnings.push_back(what + "; polished to " + Format("%.3g", r1.Max()));
+    out.warnings.push_back(what + "; polished to " + Format("%.3g", r1.Max()) + ": " + how);
     const Vec3 sig = StressVec3(s0);
     s0.control = s0.control.WithStress({sig[0], sig[1], sig[2]});
   }

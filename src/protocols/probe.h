@@ -37,8 +37,9 @@ struct ProbeOptions {
   // (quasistatic / ipopt 1e-9, dem 1e-4). ≥ 0.
   double tol = 0;
   // The input state must be in equilibrium to the probe tolerance. If it is not: polish it
-  // first (polish = true: quasistatic Polish for quasistatic/ipopt, DEM relaxation for dem; a
-  // warning) or refuse (InputError naming the residual).
+  // first (polish = true; a warning) or refuse (InputError naming the residual). The polish
+  // is a DEM relaxation for dem; for quasistatic/ipopt, a DEM relaxation to max(tol, 10⁻⁸),
+  // then the quasistatic Polish to tol.
   bool polish = false;
   QuasistaticOptions quasistatic;  // tol, input_policy overridden
   DemProbeOptions dem;             // tol overridden
