@@ -206,8 +206,8 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
       // Quasistatic and Ipopt: the DEM first relaxes the state to kPrePolishTol, then the
       // quasistatic polish takes it to tol. Near a stress peak the quasistatic polish of a
       // 10⁻⁴ DEM state crawls (hundreds of contacts cross their Coulomb limit along its
-      // path: 593 s on the 5600-disk 1.8 stop, against 10 s + 42 s this way); elsewhere the
-      // relaxation costs a few seconds (2.8 s at 5600 disks). A relaxation that does not
+      // path: 593 s on the 5600-disk 1.8 stop; this way 39 790 DEM steps, then 122 Newton
+      // iterations); elsewhere the relaxation costs a few seconds (2.8 s at 5600 disks). A relaxation that does not
       // converge is kept only if it lowered the residual.
       State relaxed = s0;
       const AdvanceSummary a = relax(relaxed, std::max(tol, kPrePolishTol));
