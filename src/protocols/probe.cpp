@@ -1,7 +1,9 @@
 #include "src/protocols/probe.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <map>
@@ -19,8 +21,11 @@ namespace granprobe {
 
 namespace {
 
-// The DEM relaxes a state to this residual before the quasistatic polish (RunProbes).
+// The DEM relaxes a state to this residual before the quasistatic polish (RunProbes), within
+// this many steps (the 5600-disk 1.8 stop needs 39 790 from 10⁻⁴; 200 000 take about a
+// minute at 5600 disks).
 constexpr double kPrePolishTol = 1e-8;
+constexpr std::int64_t kPrePolishMaxSteps = 200'000;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -187,19 +192,19 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
     Require(options.polish, what + " (equilibrate it first, or pass --polish)");
     // DEM relaxation (the engine's tuned drag) to `relax_tol`: the whole polish of the explicit
     // solver, the first stage of the others.
-    auto relax = [&](State& st, double relax_tol) {
+    auto relax = [&](State& st, double relax_tol, std::int64_t max_steps) {
       DemSolverOptions dso;
       dso.relaxation = options.dem.dem;
       dso.check_every = options.dem.check_every;
       DemSolver engine(dso);
       EquilibrateOptions eo;
       eo.tol = relax_tol;
-      eo.max_steps = options.dem.max_steps;
+      eo.max_steps = max_steps;
       return Equilibrate(st, engine, eo);
     };
     std::string how;  // what the polish did
     if (options.solver == ProbeSolver::kDem) {
-      const AdvanceSummary a = relax(s0, tol);
+      const AdvanceSummary a = relax(s0, tol, options.dem.max_steps);
       how = "relaxed by the DEM (" + std::to_string(a.steps) + " steps)";
       Require(a.ok(), what + "; polishing by DEM relaxation failed: " + a.BriefReport());
     } else {
@@ -207,10 +212,11 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
       // quasistatic polish takes it to tol. Near a stress peak the quasistatic polish of a
       // 10⁻⁴ DEM state crawls (hundreds of contacts cross their Coulomb limit along its
       // path: 593 s on the 5600-disk 1.8 stop; this way 39 790 DEM steps, then 122 Newton
-      // iterations); elsewhere the relaxation costs a few seconds (2.8 s at 5600 disks). A relaxation that does not
-      // converge is kept only if it lowered the residual.
+      // iterations); elsewhere the relaxation costs a few seconds (2.8 s at 5600 disks).
+      // A relaxation that does not converge is kept only if it lowered the residual.
       State relaxed = s0;
-      const AdvanceSummary a = relax(relaxed, std::max(tol, kPrePolishTol));
+      const AdvanceSummary a =
+          relax(relaxed, std::max(tol, kPrePolishTol), std::min(options.dem.max_steps, kPrePolishMaxSteps));
       const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
       if (a.ok() || relaxed_residual < r0.Max()) s0 = std::move(relaxed);
       how = "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) + " steps)";
