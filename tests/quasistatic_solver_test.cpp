@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "solvers/minimize/minimize_enthalpy.h"
+#include "solvers/quasistatic/newton_substep.h"
 #include "src/analysis/moduli.h"
 #include "src/model/contact_law.h"
 #include "src/model/contacts.h"
@@ -219,6 +220,37 @@ TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
   EXPECT_GT(opened, 0);
   // σ11 decreased: the sample extends along 1 (compressive-positive strain decreases).
   EXPECT_LT(r.records.back().deps[0], 0.0);
+}
+
+// The rattler hysteresis runs over the sub-steps of a step: a disk that left or rejoined the
+// system in an earlier sub-step (flips > 0) is peeled only without any active contact, and
+// one that did so three times is never peeled again. One sub-step of the unloading probe
+// (δσ11 = −0.12 P at once) takes disks out; given flips = 3 for every disk, none is taken out
+// and the sub-step still converges (the disks stay in the system, their last contacts open).
+TEST(QuasistaticPacking, RattlerFlipsCarriedOverSubstepsStopThePeeling) {
+  const State& st = testing::QsPacking();
+  StepLoad load;
+  load.stress_target = StressVec3(st) + Vec3(-0.12, 0, 0);
+  const std::vector<bool> rattler = FindRattlers(st);
+  const QuasistaticOptions o = Options();
+  quasistatic::LinearSolvers ls;
+  const quasistatic::SubstepResult fresh = quasistatic::SolveSubstep(st, rattler, load, o, ls);
+  std::printf("fresh: %s, %d iterations, %d removed, %d rejoined\n", ToString(fresh.status), fresh.iterations,
+              fresh.removed, fresh.rejoined);
+  ASSERT_EQ(fresh.status, StepSummary::Status::kConverged) << fresh.message;
+  ASSERT_GT(fresh.removed, 0);
+  ASSERT_EQ(fresh.flips.size(), st.radius.size());
+  int flipped = 0;
+  for (int f : fresh.flips) flipped += f > 0;
+  EXPECT_GE(flipped, 1);
+  const std::vector<int> saturated(st.NumDisks(), 3);
+  quasistatic::LinearSolvers ls2;
+  const quasistatic::SubstepResult held = quasistatic::SolveSubstep(st, rattler, load, o, ls2, {}, &saturated);
+  std::printf("flips = 3: %s, %d iterations, %d removed, %d rejoined\n", ToString(held.status), held.iterations,
+              held.removed, held.rejoined);
+  ASSERT_EQ(held.status, StepSummary::Status::kConverged) << held.message;
+  EXPECT_EQ(held.removed, 0);
+  EXPECT_LT(held.residual, o.tol);
 }
 
 TEST(QuasistaticPacking, NonEquilibratedInputIsRefusedOrPolished) {

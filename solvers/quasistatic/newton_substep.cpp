@@ -239,11 +239,13 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
 }
 
 // Disks of the system left with fewer than min_contacts active contacts (peeled iteratively).
-// Hysteresis: a disk that already left and rejoined in this sub-step (flips > 0) is peeled
+// Hysteresis: a disk that already left or rejoined in this step (flips > 0) is peeled
 // again only when it has no active contact left; with one, it is a local mechanism that the
 // tangent regularisation handles (it either comes to equilibrium or its contact opens).
 // Without it, a disk wedged at the converged point but loose at an intermediate iterate is
-// removed and rejoined until the flip limit leaves it out while it still touches.
+// removed and rejoined until the flip limit leaves it out while it still touches. The count
+// runs over the sub-steps of a step: reset at each sub-step, a disk of the 5600-disk 1.8
+// stop left and rejoined 53 times in a row, once per sub-step, and the sub-steps never grew.
 std::vector<int> PeelRattlers(const ResidualSystem& sys, const Evaluation& ev, int min_contacts,
                               const std::vector<int>& flips) {
   const int n = sys.reference().NumDisks();
@@ -649,7 +651,8 @@ int NegativePivots(const State& reference, const std::vector<bool>& rattler, con
 }
 
 SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
-                           const QuasistaticOptions& o, LinearSolvers& ls, const SubstepGuess& guess) {
+                           const QuasistaticOptions& o, LinearSolvers& ls, const SubstepGuess& guess,
+                           const std::vector<int>* prior_flips) {
   SubstepResult res;
   const double pressure = reference.params.pressure;
   const int min_contacts = reference.params.mu > 0 ? 2 : 3;
@@ -661,7 +664,10 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   Builder builder(reference, load, rattler_in);
   std::unique_ptr<ResidualSystem> sys = builder.Build();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
-  std::vector<int> flips(reference.NumDisks(), 0);  // guards against remove/rejoin cycles
+  // Guards against remove/rejoin cycles, counted from the start of the step.
+  std::vector<int> flips = prior_flips && static_cast<int>(prior_flips->size()) == reference.NumDisks()
+                               ? *prior_flips
+                               : std::vector<int>(reference.NumDisks(), 0);
   // Watchdog (non-monotone) globalisation: full semismooth Newton steps are taken even when
   // they raise the merit (contacts crossing the Coulomb limit make the first steps of a
   // sub-step overshoot, and a monotone line search then crawls), up to `watchdog_steps` in a
@@ -1050,6 +1056,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       res.state.control.value[a] = 0.0;
     }
   }
+  res.flips = std::move(flips);
   res.status = StepSummary::Status::kConverged;
   return res;
 }

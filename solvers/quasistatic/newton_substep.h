@@ -51,6 +51,9 @@ struct SubstepResult {
   int mechanism_disks = 0;          // disks regularised as local mechanisms
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
+  // Per disk, how often it left or rejoined the system, this sub-step and the `flips` it was
+  // given (converged only): the rattler hysteresis of the next sub-step of the step.
+  std::vector<int> flips;
   double residual = 0;              // final max residual / P
   // The solution increment of this sub-step per disk (rattlers zero) and the strain ε⃗: the
   // predictor of the next sub-step (SubstepGuess).
@@ -66,10 +69,12 @@ struct SubstepGuess {
   double scale = 1.0;
 };
 
-// Solves the step from `reference` (its rattlers `rattler`) to `load`.
+// Solves the step from `reference` (its rattlers `rattler`) to `load`. `flips` (optional,
+// per disk): how often each disk left or rejoined the system in the earlier sub-steps of the
+// step, so that a disk peeled and rejoined there is peeled again only without any contact.
 SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,
                            const QuasistaticOptions& options, LinearSolvers& solvers,
-                           const SubstepGuess& guess = {});
+                           const SubstepGuess& guess = {}, const std::vector<int>* flips = nullptr);
 
 // Inertia diagnosis of sym(J) at the reference under `load` (Coulomb tangent): negative pivots.
 int NegativePivots(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,

@@ -119,6 +119,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
   int rejected_in_row = 0;  // consecutive rejected sub-steps (retry watchdog)
+  std::vector<int> flips;   // per disk: left / rejoined the system in the accepted sub-steps
   bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
@@ -175,10 +176,11 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       s.n_rattlers_rejoined += done.rejoined;
       s.n_mechanism_disks += done.mechanism_disks;
       MergeSlips(r.slips, done.slips);
+      flips = std::move(done.flips);
     };
     const bool watchdog_retry = o.retry_watchdog_steps > 0 && rejected_in_row >= o.retry_watchdog_after;
     inner.watchdog_steps = watchdog_retry ? std::max(o.watchdog_steps, o.retry_watchdog_steps) : o.watchdog_steps;
-    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess);
+    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess, &flips);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
@@ -228,7 +230,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
           back.disk_offset.resize(imbalance.size());
           for (size_t i = 0; i < imbalance.size(); ++i) back.disk_offset[i] = (1.0 - t) * imbalance[i];
         }
-        quasistatic::SubstepResult u = quasistatic::SolveSubstep(cur, rattler, back, inner, solvers, {});
+        quasistatic::SubstepResult u = quasistatic::SolveSubstep(cur, rattler, back, inner, solvers, {}, &flips);
         s.iterations += u.iterations;
         s.linear_solves += u.linear_solves;
         unloaded = true;
