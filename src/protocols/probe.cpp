@@ -218,11 +218,13 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
       const AdvanceSummary a =
           relax(relaxed, std::max(tol, kPrePolishTol), std::min(options.dem.max_steps, kPrePolishMaxSteps));
       const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
-      if (a.ok() || relaxed_residual < r0.Max()) s0 = std::move(relaxed);
-      how = "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) + " steps)";
+      const bool keep = a.ok() || relaxed_residual < r0.Max();
+      if (keep) s0 = std::move(relaxed);
+      how = keep ? "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) + " steps)"
+                 : std::string("the DEM relaxation discarded (it did not lower the residual)");
       if (!a.ok())
         out.warnings.push_back("the DEM relaxation before the quasistatic polish did not converge (" + a.BriefReport() +
-                               ")" + (relaxed_residual < r0.Max() ? "; its state is polished" : "; the input is polished"));
+                               ")" + (keep ? "; its state is polished" : "; the input is polished"));
       const StepResult p = Polish(s0, q);
       Require(p.summary.ok(), what + "; polishing failed: " + p.summary.BriefReport());
       s0 = p.state;
