@@ -173,5 +173,37 @@ TEST(DemEngine, CheckpointResumeIsBitIdentical) {
               full.contacts.size());
 }
 
+// Displacements below the spacing of doubles near s = 1 accumulate: the drift adds each
+// step's increment by an error-free sum. A free disk (no contact, no drag) at s = (0.75, 0.75)
+// moves by 0.3 ulp(0.75) per step; after 10⁵ steps it has moved 3·10⁴ ulp, within 10⁻³ of
+// v·t. (A plain s += v·dt/L rounds every increment away, and the disk does not move at all.
+// Near equilibrium the displacements per step are of this order: rounded away, they held the
+// relaxation at a residual of ~10⁻⁹ balanced by the contact damping.)
+TEST(DemEngine, DisplacementsBelowThePositionSpacingAccumulate) {
+  Parameters p;
+  p.kn = p.kt = 1e4;
+  State st = testing::RandomGas(2, 0.02, 5, p);
+  st.contacts.clear();
+  st.s[0] = Vec2(0.75, 0.75);
+  st.s[1] = Vec2(0.25, 0.25);
+  st.control = FixedCell();
+  DemOptions o;
+  o.contact_damping = false;
+  DemEngine probe(st, o);
+  const double dt = probe.dt();
+  const double lx = st.cell.h()(0, 0), ly = st.cell.h()(1, 1);
+  const double ulp = std::nextafter(0.75, 1.0) - 0.75;
+  st.v[0] = Vec2(0.3 * ulp * lx / dt, 0.3 * ulp * ly / dt);
+  DemEngine e(st, o);
+  const int steps = 100000;
+  e.Run(steps);
+  const State out = e.ExportState();
+  const double moved_x = (out.s[0].x() - 0.75) / ulp, moved_y = (out.s[0].y() - 0.75) / ulp;
+  std::printf("moved %.1f, %.1f ulp (expected %.1f)\n", moved_x, moved_y, 0.3 * steps);
+  EXPECT_NEAR(moved_x, 0.3 * steps, 1e-3 * 0.3 * steps);
+  EXPECT_NEAR(moved_y, 0.3 * steps, 1e-3 * 0.3 * steps);
+  EXPECT_EQ(out.s[1], Vec2(0.25, 0.25));
+}
+
 }  // namespace
 }  // namespace granprobe

@@ -18,6 +18,7 @@ namespace {
 constexpr const char* kForceKey = "dem.force";    // fx(N), fy(N), torque(N) of the last evaluation
 constexpr const char* kStressKey = "dem.stress";  // elastic Love stress 2×2 (row major)
 constexpr const char* kCountKey = "dem.counts";   // contacts, sliding contacts
+constexpr const char* kLowKey = "dem.position_low";  // low parts of s: x(N), y(N)
 
 struct Carried {
   int i, j, kx, ky;
@@ -28,6 +29,16 @@ struct Carried {
 };
 
 double DiskMassD(const Parameters& p) { return p.density * std::numbers::pi / 4.0; }
+
+// hi + lo ← hi + lo + inc without rounding error (Knuth's TwoSum on hi and lo + inc): hi stays
+// the double nearest to the sum, lo the remainder.
+inline void AddCompensated(double& hi, double& lo, double inc) {
+  const double y = lo + inc;
+  const double t = hi + y;
+  const double yb = t - hi;
+  lo = (hi - (t - yb)) + (y - yb);
+  hi = t;
+}
 
 }  // namespace
 
@@ -44,7 +55,7 @@ DemEngine::DemEngine(const State& state, const DemOptions& options)
   n_ = state.NumDisks();
   auto resize = [&](std::vector<double>& a) { a.assign(n_, 0.0); };
   for (auto* a : {&sx_, &sy_, &vx_, &vy_, &w_, &theta_, &rad_, &inv_m_, &inv_i_, &m_, &fx_, &fy_,
-                  &tq_, &sx0_, &sy0_, &ex_, &ey_, &et_})
+                  &tq_, &sx0_, &sy0_, &lx_, &ly_, &ex_, &ey_, &et_})
     resize(*a);
   count_.assign(n_, 0);
   rattler_.assign(n_, 0);
@@ -76,6 +87,11 @@ DemEngine::DemEngine(const State& state, const DemOptions& options)
   step_ = state.step;
   BuildPairs(&state.contacts);
 
+  const auto low = state.extra.find(kLowKey);
+  if (low != state.extra.end() && low->second.size() == 2u * n_) {
+    std::copy(low->second.begin(), low->second.begin() + n_, lx_.begin());
+    std::copy(low->second.begin() + n_, low->second.end(), ly_.begin());
+  }
   const auto f = state.extra.find(kForceKey);
   const auto s = state.extra.find(kStressKey);
   const auto c = state.extra.find(kCountKey);
@@ -176,6 +192,8 @@ void DemEngine::ComputeForces() {
   int n_contacts = 0, n_sliding = 0;
   const double* sx = sx_.data();
   const double* sy = sy_.data();
+  const double* lx = lx_.data();
+  const double* ly = ly_.data();
   const double* vx = vx_.data();
   const double* vy = vy_.data();
   const double* w = w_.data();
@@ -185,8 +203,8 @@ void DemEngine::ComputeForces() {
   double* tq = tq_.data();
   for (Pair& p : pairs_) {
     const int i = p.i, j = p.j;
-    const double dx = sx[j] - sx[i] + p.kx;
-    const double dy = sy[j] - sy[i] + p.ky;
+    const double dx = (sx[j] - sx[i] + p.kx) + (lx[j] - lx[i]);
+    const double dy = (sy[j] - sy[i] + p.ky) + (ly[j] - ly[i]);
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const double ri = rad[i], rj = rad[j];
     const double rc = ri + rj;
@@ -247,8 +265,8 @@ void DemEngine::Step() {
   const double h00 = h_(0, 0), h01 = h_(0, 1), h10 = h_(1, 0), h11 = h_(1, 1);
   double max_disp2 = max_disp2_;
   for (int i = 0; i < n_; ++i) {
-    sx_[i] += a00 * vx_[i] + a01 * vy_[i];
-    sy_[i] += a10 * vx_[i] + a11 * vy_[i];
+    AddCompensated(sx_[i], lx_[i], a00 * vx_[i] + a01 * vy_[i]);
+    AddCompensated(sy_[i], ly_[i], a10 * vx_[i] + a11 * vy_[i]);
     theta_[i] += dt_ * w_[i];
     const double ddx = sx_[i] - sx0_[i], ddy = sy_[i] - sy0_[i];
     const double rx = h00 * ddx + h01 * ddy, ry = h10 * ddx + h11 * ddy;
@@ -298,7 +316,8 @@ State DemEngine::ExportState() const {
   const double h00 = h_(0, 0), h01 = h_(0, 1), h10 = h_(1, 0), h11 = h_(1, 1);
   st.contacts.reserve(n_contacts_);
   for (const Pair& p : pairs_) {
-    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
+    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
+                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const ContactGeometry g = ComputeGeometry(b, rad_[p.i], rad_[p.j]);
     if (g.overlap <= 0) continue;
@@ -325,6 +344,10 @@ State DemEngine::ExportState() const {
   st.extra[kForceKey] = std::move(f);
   st.extra[kStressKey] = {sigma_(0, 0), sigma_(0, 1), sigma_(1, 0), sigma_(1, 1)};
   st.extra[kCountKey] = {static_cast<double>(n_contacts_), static_cast<double>(n_sliding_)};
+  std::vector<double> low(2 * n_);
+  std::copy(lx_.begin(), lx_.end(), low.begin());
+  std::copy(ly_.begin(), ly_.end(), low.begin() + n_);
+  st.extra[kLowKey] = std::move(low);
   return st;
 }
 
@@ -336,7 +359,8 @@ Residuals DemEngine::StaticResiduals() {
   const double h00 = h_(0, 0), h01 = h_(0, 1), h10 = h_(1, 0), h11 = h_(1, 1);
   // Elastic loads and force-carrying contact counts.
   for (const Pair& p : pairs_) {
-    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
+    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
+                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const double rc = rad_[p.i] + rad_[p.j];
     if (b.squaredNorm() >= rc * rc) continue;
@@ -364,7 +388,8 @@ Residuals DemEngine::StaticResiduals() {
     std::fill(count_.begin(), count_.end(), 0);
     for (const Pair& p : pairs_) {
       if (rattler_[p.i] || rattler_[p.j]) continue;
-      const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
+      const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
+                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
       const double bx = h00 * dx + h01 * dy, by = h10 * dx + h11 * dy;
       const double rc = rad_[p.i] + rad_[p.j];
       if (bx * bx + by * by >= rc * rc) continue;
@@ -410,7 +435,8 @@ double DemEngine::KineticEnergy() const {
 double DemEngine::ElasticEnergy() const {
   double e = 0;
   for (const Pair& p : pairs_) {
-    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
+    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
+                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
     const Vec2 b = h_ * Vec2(dx, dy);
     const double overlap = rad_[p.i] + rad_[p.j] - b.norm();
     if (overlap <= 0) continue;

@@ -96,6 +96,11 @@ class DemEngine {
   // Per-disk arrays (structure of arrays).
   std::vector<double> sx_, sy_, vx_, vy_, w_, theta_, rad_, inv_m_, inv_i_, m_, fx_, fy_, tq_;
   std::vector<double> sx0_, sy0_;  // positions at the last rebuild
+  // Low parts of the reduced positions: s = sx_ + lx_ exactly (|lx_| ≤ ½ ulp(sx_)). The drift
+  // adds each step's increment by an error-free sum, so that displacements far below the
+  // spacing of doubles near 1 are kept (they are ~10⁻¹⁵ d per step near equilibrium: rounded
+  // away, they stalled the relaxation at a residual of ~10⁻⁹ balanced by the damping).
+  std::vector<double> lx_, ly_;
   std::vector<Pair> pairs_;
   Mat2 sigma_ = Mat2::Zero();  // elastic Love stress (non-symmetrised) of the last evaluation
   int n_contacts_ = 0, n_sliding_ = 0;

@@ -325,6 +325,10 @@ State ResidualSystem::ApplySolution(const Eigen::VectorXd& x, const ResidualOpti
     st.s[i] = st.cell.ToReduced(def * r_ref_[i] + Displacement(x, i));
     st.theta[i] = reference_.theta[i] + Rotation(x, i);
   }
+  // The explicit engine's integrator data (forces, stress, low parts of the positions) belong
+  // to the positions it left; they are stale here.
+  for (auto it = st.extra.begin(); it != st.extra.end();)
+    it = it->first.rfind("dem.", 0) == 0 ? st.extra.erase(it) : std::next(it);
   std::fill(st.v.begin(), st.v.end(), Vec2::Zero());
   std::fill(st.omega.begin(), st.omega.end(), 0.0);
   st.cell_rate = Mat2::Zero();
