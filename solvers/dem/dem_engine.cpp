@@ -192,8 +192,6 @@ void DemEngine::ComputeForces() {
   int n_contacts = 0, n_sliding = 0;
   const double* sx = sx_.data();
   const double* sy = sy_.data();
-  const double* lx = lx_.data();
-  const double* ly = ly_.data();
   const double* vx = vx_.data();
   const double* vy = vy_.data();
   const double* w = w_.data();
@@ -203,8 +201,8 @@ void DemEngine::ComputeForces() {
   double* tq = tq_.data();
   for (Pair& p : pairs_) {
     const int i = p.i, j = p.j;
-    const double dx = (sx[j] - sx[i] + p.kx) + (lx[j] - lx[i]);
-    const double dy = (sy[j] - sy[i] + p.ky) + (ly[j] - ly[i]);
+    const double dx = sx[j] - sx[i] + p.kx;
+    const double dy = sy[j] - sy[i] + p.ky;
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const double ri = rad[i], rj = rad[j];
     const double rc = ri + rj;
@@ -316,8 +314,7 @@ State DemEngine::ExportState() const {
   const double h00 = h_(0, 0), h01 = h_(0, 1), h10 = h_(1, 0), h11 = h_(1, 1);
   st.contacts.reserve(n_contacts_);
   for (const Pair& p : pairs_) {
-    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
-                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
+    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const ContactGeometry g = ComputeGeometry(b, rad_[p.i], rad_[p.j]);
     if (g.overlap <= 0) continue;
@@ -359,8 +356,7 @@ Residuals DemEngine::StaticResiduals() {
   const double h00 = h_(0, 0), h01 = h_(0, 1), h10 = h_(1, 0), h11 = h_(1, 1);
   // Elastic loads and force-carrying contact counts.
   for (const Pair& p : pairs_) {
-    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
-                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
+    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
     const Vec2 b(h00 * dx + h01 * dy, h10 * dx + h11 * dy);
     const double rc = rad_[p.i] + rad_[p.j];
     if (b.squaredNorm() >= rc * rc) continue;
@@ -388,8 +384,7 @@ Residuals DemEngine::StaticResiduals() {
     std::fill(count_.begin(), count_.end(), 0);
     for (const Pair& p : pairs_) {
       if (rattler_[p.i] || rattler_[p.j]) continue;
-      const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
-                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
+      const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
       const double bx = h00 * dx + h01 * dy, by = h10 * dx + h11 * dy;
       const double rc = rad_[p.i] + rad_[p.j];
       if (bx * bx + by * by >= rc * rc) continue;
@@ -435,8 +430,7 @@ double DemEngine::KineticEnergy() const {
 double DemEngine::ElasticEnergy() const {
   double e = 0;
   for (const Pair& p : pairs_) {
-    const double dx = (sx_[p.j] - sx_[p.i] + p.kx) + (lx_[p.j] - lx_[p.i]),
-                 dy = (sy_[p.j] - sy_[p.i] + p.ky) + (ly_[p.j] - ly_[p.i]);
+    const double dx = sx_[p.j] - sx_[p.i] + p.kx, dy = sy_[p.j] - sy_[p.i] + p.ky;
     const Vec2 b = h_ * Vec2(dx, dy);
     const double overlap = rad_[p.i] + rad_[p.j] - b.norm();
     if (overlap <= 0) continue;

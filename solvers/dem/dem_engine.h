@@ -96,10 +96,12 @@ class DemEngine {
   // Per-disk arrays (structure of arrays).
   std::vector<double> sx_, sy_, vx_, vy_, w_, theta_, rad_, inv_m_, inv_i_, m_, fx_, fy_, tq_;
   std::vector<double> sx0_, sy0_;  // positions at the last rebuild
-  // Low parts of the reduced positions: s = sx_ + lx_ exactly (|lx_| ≤ ½ ulp(sx_)). The drift
-  // adds each step's increment by an error-free sum, so that displacements far below the
-  // spacing of doubles near 1 are kept (they are ~10⁻¹⁵ d per step near equilibrium: rounded
-  // away, they stalled the relaxation at a residual of ~10⁻⁹ balanced by the damping).
+  // Compensated drift: the drift adds each step's increment to sx_ by an error-free sum and
+  // keeps the remainder in lx_ (|lx_| ≤ ½ ulp(sx_)), so that increments below the spacing of
+  // doubles near 1 add up and sx_ moves by whole ulps at the right average rate. (Near
+  // equilibrium they are ~10⁻¹⁵ d per step; rounded away, they held the relaxation at a
+  // residual of ~10⁻⁹ balanced by the contact damping.) Forces use sx_, the positions the
+  // state exports.
   std::vector<double> lx_, ly_;
   std::vector<Pair> pairs_;
   Mat2 sigma_ = Mat2::Zero();  // elastic Love stress (non-symmetrised) of the last evaluation
