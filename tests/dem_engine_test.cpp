@@ -9,6 +9,8 @@
 
 #include "solvers/dem/dem_engine.h"
 #include "solvers/dem/dem_solver.h"
+#include "solvers/minimize/minimize_enthalpy.h"
+#include "src/protocols/dem_probe.h"
 #include "src/io/state_file.h"
 #include "src/model/contacts.h"
 #include "tests/test_util.h"
@@ -203,6 +205,36 @@ TEST(DemEngine, DisplacementsBelowThePositionSpacingAccumulate) {
   EXPECT_NEAR(moved_x, 0.3 * steps, 1e-3 * 0.3 * steps);
   EXPECT_NEAR(moved_y, 0.3 * steps, 1e-3 * 0.3 * steps);
   EXPECT_EQ(out.s[1], Vec2(0.25, 0.25));
+}
+
+// The same at the scale of a packing: a stress probe on 250 disks at κ = 10⁴ (enthalpy
+// minimum, μ = 0.3 switched on) relaxes to 3·10⁻¹⁰ at every amplitude. With the rounded drift
+// the first amplitude stalled at 5.4·10⁻¹⁰ for 4·10⁵ steps; now each takes about 1 800.
+TEST(DemEngine, ProbeRelaxesBelowTheOldRoundingFloor) {
+  Parameters p;
+  p.kn = p.kt = 1e4;
+  State st = testing::RandomGas(250, 0.4, 7, p);
+  EnthalpyMinimizationOptions mo;
+  mo.tol = 1e-11;
+  MinimizeEnthalpy(st, mo);
+  st.params.mu = 0.3;
+  for (Contact& c : st.contacts) c.delta = 0.0;
+  EvaluateContacts(st);
+  const Vec3 sig = StressVec3(st);
+  st.control = st.control.WithStress({sig[0], sig[1], sig[2]});
+  DemProbeOptions o;
+  o.tol = 3e-10;
+  o.ramp_steps = 0;
+  o.keep_states = false;
+  o.max_steps = 200000;
+  const PathResult r = FollowStressPathDem(st, Vec3(0, 1, 0), 1e-2, {1, 2, 3, 4}, o);
+  std::printf("%s\n", r.summary.BriefReport().c_str());
+  ASSERT_TRUE(r.ok()) << r.summary.FullReport();
+  ASSERT_EQ(r.records.size(), 4u);
+  for (const PathRecord& rec : r.records) {
+    std::printf("  k = %g: %d steps, residual %.3g\n", rec.amplitude, rec.summary.iterations, rec.summary.residuals.Max());
+    EXPECT_LT(rec.summary.residuals.Max(), 3e-10);
+  }
 }
 
 }  // namespace
