@@ -9,7 +9,7 @@
 //   Path/dem_tol1e-8/-9   drag 0.2), equilibrium to 10⁻⁴ / 10⁻⁸ / 10⁻⁹ at every amplitude
 //   Point/quasistatic     a whole investigation point: inplane + outofplane + shear + neutral
 //   Scaling/N             the quasistatic path on 2×2 and 4×4 periodic tilings of the state
-//                         (an exact equilibrium of the larger cell), and DEM to 10⁻⁴ on 2×2
+//                         (an exact equilibrium of the larger cell), and DEM to 10⁻⁴ and 10⁻⁹ on 2×2
 //
 // One iteration each (a path is seconds to minutes); counters: wall seconds, amplitudes
 // reached, iterations (Newton) or steps (DEM). A failure is reported, not hidden.
@@ -180,6 +180,8 @@ void Register() {
   }
   reg("Scaling/dem_tol1e-4/" + std::to_string(st->NumDisks() * 4),
       [st](benchmark::State& bs) { BM_PathDem(bs, *st, 2, 1e-4); });
+  reg("Scaling/dem_tol1e-9/" + std::to_string(st->NumDisks() * 4),
+      [st](benchmark::State& bs) { BM_PathDem(bs, *st, 2, 1e-9); });
 }
 
 }  // namespace
