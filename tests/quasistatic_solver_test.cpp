@@ -177,8 +177,9 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
 // A sub-step rejected twice in a row is retried with the watchdog (full Newton steps). An
 // iteration budget of 3 makes the sub-steps of this deviatoric step fail repeatedly; the
 // retries must reach the equilibrium of the unconstrained solve (same bound as sub-step
-// refinement: the path is resolved differently, the friction law is path dependent).
-TEST(QuasistaticPacking, WatchdogRetriesReachTheSameEquilibrium) {
+// refinement: the path is resolved differently, the friction law is path dependent). With
+// the watchdog off, the same budget exercises the unloading retry (below).
+TEST(QuasistaticPacking, RetriesReachTheSameEquilibrium) {
   const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(-0.04, 0.04, 0.0);
   const StepResult ref = SolveStep(st, StressStep(target), Options());
@@ -197,6 +198,21 @@ TEST(QuasistaticPacking, WatchdogRetriesReachTheSameEquilibrium) {
   EXPECT_LT(a.summary.residuals.Max(), 1e-10);
   EXPECT_GT(a.summary.n_sliding, 0);
   EXPECT_LT((a.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
+  // Without the watchdog, Newton makes no progress on the first sub-steps, and the unloading
+  // retry fires (a sub-step stuck at its start twice in a row: unload by 10⁻² of it, then
+  // reload). The step still ends at the unconstrained equilibrium: the unload–reload loop is
+  // 10⁻² of a sub-step. (If a solver change makes Newton progress here, the retry no longer
+  // fires, and the expectation on `retries` says so.)
+  ASSERT_TRUE(b.summary.ok()) << b.summary.FullReport();
+  int retries = 0;
+  for (const std::string& w : b.summary.warnings) {
+    std::printf("  without: %s\n", w.c_str());
+    retries += w.find("stuck at load fraction") != std::string::npos && w.find("unloaded by 10^-2") != std::string::npos;
+  }
+  EXPECT_GT(retries, 0) << "the unloading retry did not fire";
+  EXPECT_LT(b.summary.residuals.Max(), 1e-10);
+  EXPECT_EQ(b.summary.n_sliding, ref.summary.n_sliding);
+  EXPECT_LT((b.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
 }
 
 // Unloading part of the network (σ11 decreased): weak contacts open within the first
@@ -320,36 +336,6 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   EXPECT_THROW(solver.FollowStressPath(Vec3(1, 0, 0), -1, {1}), InputError);
   EXPECT_THROW(solver.FollowStressPath(Vec3(1, 0, 0), 1e-3, {2, 1}), InputError);
   EXPECT_THROW(solver.SolveStep(StressStep(Vec3(INFINITY, 0, 0))), InputError);
-}
-
-// The unloading retry (a sub-step stuck at its start twice in a row: unload by 10⁻² of it,
-// then reload, and divide the next sub-steps by 16). With an iteration budget of 3 and the
-// retry watchdog off, Newton makes no progress on the first sub-steps of this deviatoric step,
-// so the retry fires; the step still ends at the unconstrained step's equilibrium (the
-// unload–reload loop is 10⁻² of a sub-step). If a solver change makes Newton progress here,
-// the retry no longer fires and the first expectation says so.
-TEST(QuasistaticPacking, UnloadingRetryAfterStuckSubsteps) {
-  const State& st = testing::QsPacking();
-  const Vec3 target = StressVec3(st) + Vec3(-0.04, 0.04, 0.0);
-  const StepResult ref = SolveStep(st, StressStep(target), Options());
-  QuasistaticOptions tight = Options();
-  tight.max_iterations = 3;
-  tight.retry_watchdog_steps = 0;
-  const StepResult a = SolveStep(st, StressStep(target), tight);
-  std::printf("reference: %s\nstuck: %s\n", ref.summary.BriefReport().c_str(), a.summary.BriefReport().c_str());
-  for (const std::string& w : a.summary.warnings) std::printf("  %s\n", w.c_str());
-  ASSERT_TRUE(ref.summary.ok());
-  ASSERT_TRUE(a.summary.ok()) << a.summary.FullReport();
-  int retries = 0;
-  for (const std::string& w : a.summary.warnings)
-    retries += w.find("stuck at load fraction") != std::string::npos && w.find("unloaded by 10^-2") != std::string::npos;
-  EXPECT_GT(retries, 0) << "the unloading retry did not fire";
-  EXPECT_GT(a.summary.n_rejected_substeps, 2);
-  EXPECT_LT(a.summary.residuals.Max(), 1e-10);
-  EXPECT_EQ(a.summary.n_sliding, ref.summary.n_sliding);
-  EXPECT_LT((a.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
-  std::printf("deps reference (%.8g %.8g %.8g), stuck (%.8g %.8g %.8g)\n", ref.strain[0], ref.strain[1], ref.strain[2],
-              a.strain[0], a.strain[1], a.strain[2]);
 }
 
 }  // namespace
