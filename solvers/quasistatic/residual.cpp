@@ -327,8 +327,7 @@ State ResidualSystem::ApplySolution(const Eigen::VectorXd& x, const ResidualOpti
   }
   // The explicit engine's integrator data (forces, stress, low parts of the positions) belong
   // to the positions it left; they are stale here.
-  for (auto it = st.extra.begin(); it != st.extra.end();)
-    it = it->first.rfind("dem.", 0) == 0 ? st.extra.erase(it) : std::next(it);
+  st.EraseExtra("dem.");
   std::fill(st.v.begin(), st.v.end(), Vec2::Zero());
   std::fill(st.omega.begin(), st.omega.end(), 0.0);
   st.cell_rate = Mat2::Zero();

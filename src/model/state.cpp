@@ -18,6 +18,11 @@ void State::Resize(int n) {
   omega.resize(n, 0.0);
 }
 
+void State::EraseExtra(const std::string& prefix) {
+  for (auto it = extra.begin(); it != extra.end();)
+    it = it->first.rfind(prefix, 0) == 0 ? extra.erase(it) : std::next(it);
+}
+
 void State::Validate() const {
   params.Validate();
   const size_t n = radius.size();

@@ -66,6 +66,9 @@ struct State {
   // Engine-specific data needed to continue a run bit-for-bit (e.g. a DEM's integrator
   // state), stored as named 1-D datasets under /extra in the state file.
   std::map<std::string, std::vector<double>> extra;
+  // Removes the entries of `extra` whose names start with `prefix` (e.g. "dem.": the explicit
+  // engine's integrator data, stale once the positions or the forces change).
+  void EraseExtra(const std::string& prefix);
 
   int NumDisks() const { return static_cast<int>(radius.size()); }
   Vec2 Position(int i) const { return cell.ToReal(s[i]); }

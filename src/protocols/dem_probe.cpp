@@ -109,8 +109,7 @@ PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, d
   for (auto& v : s0.v) v = Vec2::Zero();
   for (auto& w : s0.omega) w = 0.0;
   s0.cell_rate = Mat2::Zero();
-  for (auto it = s0.extra.begin(); it != s0.extra.end();)
-    it = it->first.rfind("dem.", 0) == 0 ? s0.extra.erase(it) : std::next(it);
+  s0.EraseExtra("dem.");
   EvaluateContacts(s0);
   const Vec3 sigma0 = StressVec3(s0);
   auto control_at = [&](double t) {
