@@ -5,9 +5,10 @@
 #   sh validation/cross_validate.sh BUILD_DIR OUT_DIR [N] [KAPPA] [STOP]
 #
 # Defaults: N = 300, KAPPA = 1e3, STOP = 1.4 (the test configuration of
-# tests/cross_validation_test.cpp, about a minute); N = 5600 KAPPA = 1e4 STOP = 1.80 is the
-# paper's configuration (the DEM at 1e-9 then takes hours). Each stop is polished once by the
-# quasistatic probe (--polish) and both engines are asked for --tol 1e-9.
+# tests/cross_validation_test.cpp, about a minute); N = 5600 KAPPA = 1e4 is the paper's size:
+# at STOP = 1.40 the probes take about an hour (docs/validation.md), at 1.80 the quasistatic
+# solver needs hours. Each engine polishes its input itself (--polish), and both are asked for
+# --tol 1e-9.
 set -eu
 BUILD=${1:?usage: cross_validate.sh BUILD_DIR OUT_DIR [N] [KAPPA] [STOP]}
 OUT=${2:?usage: cross_validate.sh BUILD_DIR OUT_DIR [N] [KAPPA] [STOP]}
