@@ -1,6 +1,8 @@
 // Explicit DEM engine: NVE energy drift ∝ dt² and momentum conservation on a compressed
 // frictionless packing; a stress-controlled cell converging to its target (hexagonal lattice:
-// analytic spacing); checkpoint/resume bit-identical (in memory and through the state file).
+// analytic spacing); checkpoint/resume bit-identical (in memory and through the state file);
+// the compensated drift (sub-ulp displacements accumulate; a κ = 10⁴ probe relaxes below the
+// old rounding floor).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -209,7 +211,7 @@ TEST(DemEngine, DisplacementsBelowThePositionSpacingAccumulate) {
 
 // The same at the scale of a packing: a stress probe on 250 disks at κ = 10⁴ (enthalpy
 // minimum, μ = 0.3 switched on) relaxes to 3·10⁻¹⁰ at every amplitude. With the rounded drift
-// the first amplitude stalled at 5.4·10⁻¹⁰ for 4·10⁵ steps; now each takes about 1 800.
+// the first amplitude stalled at 5.4·10⁻¹⁰ for 2·10⁵ steps; now each takes about 1 700.
 TEST(DemEngine, ProbeRelaxesBelowTheOldRoundingFloor) {
   Parameters p;
   p.kn = p.kt = 1e4;
