@@ -35,6 +35,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
+# Optional: OpenMPI for campaigns over ranks (granprobe campaign under mpirun; issue 13).
+if(NOT GRANPROBE_FUZZ)
+  find_package(MPI COMPONENTS C)
+endif()
 
 # SuiteSparse 5.x ships no CMake config: find the libraries directly.
 find_path(SUITESPARSE_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
@@ -64,6 +68,14 @@ target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_VERSION="${PROJECT_VER
   GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}")
 target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} suitesparse
   PkgConfig::NLOPT PkgConfig::IPOPT nlohmann_json::nlohmann_json toml11::toml11)
+if(MPI_C_FOUND)
+  target_link_libraries(granprobe_lib PUBLIC MPI::MPI_C)
+  target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_HAVE_MPI=1
+    GRANPROBE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  message(STATUS "granprobe: MPI found (${MPIEXEC_EXECUTABLE}): campaigns over ranks")
+else()
+  message(STATUS "granprobe: MPI not found: campaigns on threads only")
+endif()
 
 file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(granprobe ${GRANPROBE_CLI_SOURCES})

@@ -4,7 +4,7 @@ set -eu
 PKGS="cmake g++ make pkg-config libeigen3-dev libsuitesparse-dev libnlopt-dev libnlopt-cxx-dev
 coinor-libipopt-dev libhdf5-dev libcli11-dev libtoml11-dev nlohmann-json3-dev libgtest-dev
 libgmock-dev libbenchmark-dev python3-matplotlib python3-numpy libopenblas0-serial
-clang libclang-rt-dev"
+clang libclang-rt-dev libopenmpi-dev openmpi-bin"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

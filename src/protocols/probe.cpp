@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
 #include <numbers>
 #include <sstream>
 
@@ -176,21 +177,15 @@ std::string ProbeRunSummary::BriefReport() const {
   return os.str();
 }
 
-ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>& directions,
-                          const ProbeOptions& options, const ProbeProgress& progress) {
+ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bool compute_moduli) {
   options.Validate();
-  Require(!directions.empty(), "probe: no directions");
-  for (size_t d = 0; d < directions.size(); ++d)
-    Require(directions[d].unit.allFinite() && directions[d].unit.norm() > 1e-12,
-            "probe: direction " + std::to_string(d) + " (" + directions[d].label + ") is zero or not finite");
   state.Validate();
-  const auto t_all = std::chrono::steady_clock::now();
   const double tol = options.Tolerance();
-  ProbeRunSummary out;
-  out.n_directions = static_cast<int>(directions.size());
+  ProbeStart out;
 
   // σ₀: the measured stress, all three components stress-controlled at it.
-  State s0 = state;
+  State& s0 = out.s0;
+  s0 = state;
   EvaluateContacts(s0);
   {
     const Vec3 sig = StressVec3(s0);
@@ -201,10 +196,7 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
   const Residuals r0 = ComputeResiduals(s0, rattler0);
   out.input_residual = r0.Max();
 
-  QuasistaticOptions q = options.quasistatic;
-  q.tol = tol;
-  q.keep_states = true;
-  q.input_policy = InputPolicy::kRefuse;
+  const QuasistaticOptions q = ProbeQuasistaticOptions(options);
   if (!r0.Below(tol)) {
     const std::string what = "state " + options.state_id + " is not in equilibrium to --tol " + Format("%.3g", tol) +
                              ": " + Format("max|F| %.3g P.d, max|M| %.3g P.d^2", r0.max_force, r0.max_moment);
@@ -255,97 +247,147 @@ ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>&
     s0.control = s0.control.WithStress({sig[0], sig[1], sig[2]});
   }
   out.stress0 = StressVec3(s0);
+  if (compute_moduli) ComputeProbeModuli(out);
+  return out;
+}
 
-  const ModuliSummary ms = ComputeModuli(s0, ModuliOptions{});
+void ComputeProbeModuli(ProbeStart& start) {
+  const ModuliSummary ms = ComputeModuli(start.s0, ModuliOptions{});
+  start.moduli_ok = ms.ok();
   if (ms.ok()) {
-    out.moduli = ms.C * (s0.params.kn / s0.params.pressure);
+    start.moduli = ms.C * (start.s0.params.kn / start.s0.params.pressure);
   } else {
-    out.moduli.setConstant(kNaN);
-    out.warnings.push_back("moduli of the state failed (" + ms.BriefReport() + "): deps_e, deps_p are NaN");
+    start.moduli.setConstant(kNaN);
+    start.warnings.push_back("moduli of the state failed (" + ms.BriefReport() + "): deps_e, deps_p are NaN");
   }
+}
 
-  std::unique_ptr<QuasistaticSolver> qs;
-  if (options.solver == ProbeSolver::kQuasistatic) qs = std::make_unique<QuasistaticSolver>(s0, q);
-  DemProbeOptions dem = options.dem;
-  dem.tol = tol;
-  dem.keep_states = true;
+QuasistaticOptions ProbeQuasistaticOptions(const ProbeOptions& options) {
+  QuasistaticOptions q = options.quasistatic;
+  q.tol = options.Tolerance();
+  q.keep_states = true;
+  q.input_policy = InputPolicy::kRefuse;
+  return q;
+}
 
-  for (int d = 0; d < out.n_directions; ++d) {
-    const ProbeDirection& dir = directions[d];
-    const Vec3 unit = dir.unit.normalized();
-    PathResult path;
-    switch (options.solver) {
-      case ProbeSolver::kQuasistatic: path = qs->FollowStressPath(unit, options.base, options.amplitudes); break;
-      case ProbeSolver::kDem: path = FollowStressPathDem(s0, unit, options.base, options.amplitudes, dem); break;
-      case ProbeSolver::kIpopt: path = IpoptPath(s0, out.stress0, unit, options, q); break;
+ProbeDirectionResult RunProbeDirection(const ProbeStart& start, const ProbeDirection& dir, int index,
+                                       const ProbeOptions& options, QuasistaticSolver* solver) {
+  Require(dir.unit.allFinite() && dir.unit.norm() > 1e-12,
+          "probe: direction " + std::to_string(index) + " (" + dir.label + ") is zero or not finite");
+  const Vec3 unit = dir.unit.normalized();
+  const QuasistaticOptions q = ProbeQuasistaticOptions(options);
+  PathResult path;
+  switch (options.solver) {
+    case ProbeSolver::kQuasistatic: {
+      std::unique_ptr<QuasistaticSolver> own;
+      if (!solver) solver = (own = std::make_unique<QuasistaticSolver>(start.s0, q)).get();
+      path = solver->FollowStressPath(unit, options.base, options.amplitudes);
+      break;
     }
-    std::vector<ProbeRecord> rows;
-    for (size_t a = 0; a < options.amplitudes.size(); ++a) {
-      ProbeRecord r;
-      r.state = options.state_id;
-      r.direction = d;
-      r.label = dir.label;
-      r.alpha = dir.AlphaDegrees();
-      r.k = options.amplitudes[a];
-      r.dsig = r.k * options.base * unit;
-      r.solver = ToString(options.solver);
-      if (a < path.records.size()) {
-        PathRecord& rec = path.records[a];
-        r.deps = rec.deps;
-        r.status = "converged";
-        r.iterations = rec.summary.iterations;
-        r.residual = rec.summary.residuals.Max();
-        r.n_opened = rec.summary.n_opened;
-        r.n_created = rec.summary.n_created;
-        r.n_rattlers_removed = rec.summary.n_rattlers_removed;
-        r.seconds = rec.summary.seconds;
-        const double threshold = options.slip_threshold * rec.deps.norm();
-        const NormalForceLookup fn(rec.state);
-        for (const ContactSlip& c : rec.slips) {
-          if (!(std::abs(c.slip) > threshold)) continue;
-          ++r.n_sliding;
-          SlidingRecord sr;
-          sr.state = options.state_id;
-          sr.direction = d;
-          sr.k = r.k;
-          sr.i = c.i;
-          sr.j = c.j;
-          sr.normal_angle = NormalAngle(c.normal);
-          sr.slip = c.slip;
-          sr.fn = fn(c);
-          out.sliding.push_back(sr);
-        }
-        DecomposeStrain(out.moduli, r);
-        rec.state = State{};  // release memory early
-      } else {
-        r.deps = Vec3::Constant(kNaN);
-        r.deps_e = ms.ok() ? Vec3(out.moduli.lu().solve(r.dsig)) : Vec3::Constant(kNaN);
-        r.deps_p = Vec3::Constant(kNaN);
-        if (a == path.records.size()) {
-          const Cost cost = FailedAmplitudeCost(path);
-          r.status = StatusName(path.summary.status);
-          r.iterations = cost.iterations;
-          r.residual = path.summary.residual_history.empty() ? path.summary.residuals.Max()
-                                                             : path.summary.residual_history.back();
-          r.seconds = cost.seconds;
-        } else {
-          r.status = "not_reached";
-          r.residual = kNaN;
-        }
+    case ProbeSolver::kDem: {
+      DemProbeOptions dem = options.dem;
+      dem.tol = options.Tolerance();
+      dem.keep_states = true;
+      path = FollowStressPathDem(start.s0, unit, options.base, options.amplitudes, dem);
+      break;
+    }
+    case ProbeSolver::kIpopt: path = IpoptPath(start.s0, start.stress0, unit, options, q); break;
+  }
+  ProbeDirectionResult out;
+  for (size_t a = 0; a < options.amplitudes.size(); ++a) {
+    ProbeRecord r;
+    r.state = options.state_id;
+    r.direction = index;
+    r.label = dir.label;
+    r.alpha = dir.AlphaDegrees();
+    r.k = options.amplitudes[a];
+    r.dsig = r.k * options.base * unit;
+    r.solver = ToString(options.solver);
+    if (a < path.records.size()) {
+      PathRecord& rec = path.records[a];
+      r.deps = rec.deps;
+      r.status = "converged";
+      r.iterations = rec.summary.iterations;
+      r.residual = rec.summary.residuals.Max();
+      r.n_opened = rec.summary.n_opened;
+      r.n_created = rec.summary.n_created;
+      r.n_rattlers_removed = rec.summary.n_rattlers_removed;
+      r.seconds = rec.summary.seconds;
+      const double threshold = options.slip_threshold * rec.deps.norm();
+      const NormalForceLookup fn(rec.state);
+      for (const ContactSlip& c : rec.slips) {
+        if (!(std::abs(c.slip) > threshold)) continue;
+        ++r.n_sliding;
+        SlidingRecord sr;
+        sr.state = options.state_id;
+        sr.direction = index;
+        sr.k = r.k;
+        sr.i = c.i;
+        sr.j = c.j;
+        sr.normal_angle = NormalAngle(c.normal);
+        sr.slip = c.slip;
+        sr.fn = fn(c);
+        out.sliding.push_back(sr);
       }
-      rows.push_back(r);
+      DecomposeStrain(start.moduli, r);
+      rec.state = State{};  // release memory early
+    } else {
+      r.deps = Vec3::Constant(kNaN);
+      r.deps_e = start.moduli_ok ? Vec3(start.moduli.lu().solve(r.dsig)) : Vec3::Constant(kNaN);
+      r.deps_p = Vec3::Constant(kNaN);
+      if (a == path.records.size()) {
+        const Cost cost = FailedAmplitudeCost(path);
+        r.status = StatusName(path.summary.status);
+        r.iterations = cost.iterations;
+        r.residual = path.summary.residual_history.empty() ? path.summary.residuals.Max()
+                                                           : path.summary.residual_history.back();
+        r.seconds = cost.seconds;
+      } else {
+        r.status = "not_reached";
+        r.residual = kNaN;
+      }
     }
-    for (const PathRecord& rec : path.records)  // e.g. an unload–reload retry on the way
-      for (const std::string& w : rec.summary.warnings)
-        out.warnings.push_back("direction " + std::to_string(d) + " (" + dir.label + "), k = " +
-                               Format("%g", rec.amplitude) + ": " + w);
-    if (!path.summary.ok()) {
-      ++out.n_failed;
-      out.warnings.push_back("direction " + std::to_string(d) + " (" + dir.label + "): " +
-                             StatusName(path.summary.status) + ": " + path.summary.message);
-    }
-    if (progress) progress(d, rows);
-    out.records.insert(out.records.end(), rows.begin(), rows.end());
+    out.records.push_back(r);
+  }
+  for (const PathRecord& rec : path.records)  // e.g. an unload–reload retry on the way
+    for (const std::string& w : rec.summary.warnings)
+      out.warnings.push_back("direction " + std::to_string(index) + " (" + dir.label + "), k = " +
+                             Format("%g", rec.amplitude) + ": " + w);
+  if (!path.summary.ok()) {
+    out.failed = true;
+    out.failure = StatusName(path.summary.status) + ": " + path.summary.message;
+    out.warnings.push_back("direction " + std::to_string(index) + " (" + dir.label + "): " + out.failure);
+  }
+  return out;
+}
+
+ProbeRunSummary RunProbes(const State& state, const std::vector<ProbeDirection>& directions,
+                          const ProbeOptions& options, const ProbeProgress& progress) {
+  options.Validate();
+  Require(!directions.empty(), "probe: no directions");
+  for (size_t d = 0; d < directions.size(); ++d)
+    Require(directions[d].unit.allFinite() && directions[d].unit.norm() > 1e-12,
+            "probe: direction " + std::to_string(d) + " (" + directions[d].label + ") is zero or not finite");
+  const auto t_all = std::chrono::steady_clock::now();
+  ProbeStart start = PrepareProbeStart(state, options);
+  ProbeRunSummary out;
+  out.n_directions = static_cast<int>(directions.size());
+  out.input_residual = start.input_residual;
+  out.stress0 = start.stress0;
+  out.moduli = start.moduli;
+  out.warnings = start.warnings;
+
+  // One quasistatic solver for all the directions of the state (its symbolic analyses reused).
+  std::unique_ptr<QuasistaticSolver> qs;
+  if (options.solver == ProbeSolver::kQuasistatic)
+    qs = std::make_unique<QuasistaticSolver>(start.s0, ProbeQuasistaticOptions(options));
+  for (int d = 0; d < out.n_directions; ++d) {
+    ProbeDirectionResult r = RunProbeDirection(start, directions[d], d, options, qs.get());
+    out.warnings.insert(out.warnings.end(), r.warnings.begin(), r.warnings.end());
+    out.n_failed += r.failed;
+    if (progress) progress(d, r.records);
+    out.records.insert(out.records.end(), r.records.begin(), r.records.end());
+    out.sliding.insert(out.sliding.end(), r.sliding.begin(), r.sliding.end());
   }
   out.seconds = Seconds(t_all);
   return out;

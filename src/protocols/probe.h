@@ -66,6 +66,41 @@ struct ProbeRunSummary {
   std::string BriefReport() const;
 };
 
+// The starting point shared by every direction of a state: σ₀ checked (or polished), its
+// stress, and the moduli C that split δε⃗ into δε⃗ᴱ + δε⃗ᴾ.
+struct ProbeStart {
+  State s0;                           // the input (polished if asked), stress-controlled at σ⃗₀
+  Vec3 stress0 = Vec3::Zero();        // σ⃗₀ (P)
+  Mat3 moduli = Mat3::Zero();         // C, units of P (δσ⃗ = C·δε⃗); NaN if the moduli failed
+  bool moduli_ok = false;
+  double input_residual = 0;          // max residual of the input state (before polishing)
+  std::vector<std::string> warnings;  // the polish, the moduli
+};
+
+// Checks `state` (backbone, equilibrium to options.Tolerance(); polishes it if
+// options.polish) and computes its moduli (unless compute_moduli = false: then call
+// ComputeProbeModuli before RunProbeDirection). Throws InputError as RunProbes.
+ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bool compute_moduli = true);
+void ComputeProbeModuli(ProbeStart& start);
+
+// The quasistatic options of a probe run (tolerance, states kept, input refused if off).
+QuasistaticOptions ProbeQuasistaticOptions(const ProbeOptions& options);
+
+struct ProbeDirectionResult {
+  std::vector<ProbeRecord> records;    // one per amplitude, in order
+  std::vector<SlidingRecord> sliding;  // per (k, contact that slid)
+  std::vector<std::string> warnings;
+  bool failed = false;                 // some amplitude did not converge
+  std::string failure;                 // its status and message
+};
+
+// One direction (its `direction` column = index) from `start` with options.solver. `solver`:
+// a quasistatic solver built on start.s0 to reuse (its symbolic analyses carry over from
+// earlier directions), or null for a fresh one (the result then depends on nothing but the
+// arguments, as a campaign needs). Thread-safe for distinct solvers.
+ProbeDirectionResult RunProbeDirection(const ProbeStart& start, const ProbeDirection& direction, int index,
+                                       const ProbeOptions& options, QuasistaticSolver* solver = nullptr);
+
 // Called after each direction (index, its records) — progress reports.
 using ProbeProgress = std::function<void(int direction, const std::vector<ProbeRecord>& records)>;
 
