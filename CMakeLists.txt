@@ -66,8 +66,9 @@ add_library(granprobe_lib STATIC ${GRANPROBE_LIB_SOURCES})
 target_include_directories(granprobe_lib PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_VERSION="${PROJECT_VERSION}"
   GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}")
-target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} suitesparse
-  PkgConfig::NLOPT PkgConfig::IPOPT nlohmann_json::nlohmann_json toml11::toml11)
+# MPI first on the link line: libdmumps_seq (Ipopt's MUMPS) exports a fake sequential
+# MPI_Init/MPI_Finalize/…, and the first library listed wins the C names. MUMPS itself calls
+# only the Fortran names (mpi_send_ …), which libmpi does not define, so it keeps its own.
 if(MPI_C_FOUND)
   target_link_libraries(granprobe_lib PUBLIC MPI::MPI_C)
   target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_HAVE_MPI=1
@@ -76,6 +77,8 @@ if(MPI_C_FOUND)
 else()
   message(STATUS "granprobe: MPI not found: campaigns on threads only")
 endif()
+target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} suitesparse
+  PkgConfig::NLOPT PkgConfig::IPOPT nlohmann_json::nlohmann_json toml11::toml11)
 
 file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(granprobe ${GRANPROBE_CLI_SOURCES})

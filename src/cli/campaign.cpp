@@ -15,6 +15,7 @@
 #include "src/model/error.h"
 #include "src/protocols/campaign.h"
 #include "src/protocols/campaign_mpi.h"
+#include "src/protocols/campaign_workers.h"
 
 namespace granprobe::cli {
 
@@ -71,9 +72,12 @@ bool UseMpi(const std::string& mode) {
 void RunCampaignCommand(CampaignArgs& a) {
   const bool use_mpi = UseMpi(a.mpi);
   Require(a.threads >= 0, "--threads " + std::to_string(a.threads) + ": must be >= 0 (0: all cores)");
+  // Over MPI ranks each rank is one worker (its main thread does the MPI calls, one thread
+  // computes: the serial OpenBLAS is not thread-safe, see campaign_workers.h).
+  Require(!use_mpi || a.threads <= 1, "--threads " + std::to_string(a.threads) +
+                                          ": under MPI each rank runs one worker (use mpirun -np for more)");
   MpiSession mpi(use_mpi);
-  // One process: all cores by default; over ranks, one thread per rank unless asked.
-  const int threads = a.threads > 0 ? a.threads : (mpi.size() > 1 ? 1 : DefaultThreads());
+  const int threads = use_mpi ? 1 : (a.threads > 0 ? a.threads : DefaultThreads());
 
   // Every input is checked on every rank before anything is written; ranks agree on the
   // outcome so that none is left waiting.
@@ -105,7 +109,7 @@ void RunCampaignCommand(CampaignArgs& a) {
   }
   nlohmann::json run;
   run["command"] = CommandLine();
-  run["threads_per_rank"] = threads;
+  run["workers_per_rank"] = threads;
   run["ranks"] = mpi.size();
   CampaignSummary s;
   try {
@@ -113,7 +117,7 @@ void RunCampaignCommand(CampaignArgs& a) {
     if (mpi.active())
       scheduler = std::make_unique<MpiScheduler>(mpi, threads);
     else
-      scheduler = std::make_unique<ThreadScheduler>(threads);
+      scheduler = std::make_unique<ProcessScheduler>(threads);
     if (!a.quiet)
       std::fprintf(stderr, "campaign: %zu states, %zu tasks (%zu to run), %s\n", campaign->states().size(),
                    campaign->tasks().size(), campaign->PendingTasks().size(), scheduler->Describe().c_str());
@@ -161,7 +165,7 @@ void RegisterCampaign(CLI::App& app) {
   cmd->add_option("--slip-threshold", args->options.probe.slip_threshold,
                   "a contact slides when |slip| > this * |deps| * d")
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "worker threads per process (0: all cores; 1 per rank under MPI)")
+  cmd->add_option("--threads", args->threads, "worker processes (0: all cores); under MPI one per rank")
       ->capture_default_str();
   cmd->add_option("--mpi", args->mpi,
                   BuiltWithMpi() ? "auto (MPI when started by mpirun) | on | off"

@@ -138,42 +138,9 @@ std::string CampaignSummary::BriefReport() const {
   return os.str();
 }
 
-// ---- the thread pool ----
+// ---- scheduling ----
 
 int DefaultThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
-
-ThreadScheduler::ThreadScheduler(int threads) : threads_(threads > 0 ? threads : DefaultThreads()) {}
-
-std::string ThreadScheduler::Describe() const { return std::to_string(threads_) + " thread" + (threads_ > 1 ? "s" : ""); }
-
-void ThreadScheduler::Run(const std::vector<int>& pending, const std::function<std::string(int)>& work,
-                          const std::function<void(int, const std::string&)>& done) {
-  std::atomic<std::size_t> next{0};
-  std::mutex mutex;
-  std::exception_ptr error;
-  auto worker = [&] {
-    for (;;) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= pending.size()) return;
-      try {
-        const std::string payload = work(pending[i]);
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) done(pending[i], payload);
-      } catch (...) {  // e.g. the journal cannot be written: stop handing out tasks
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        next = pending.size();
-        return;
-      }
-    }
-  };
-  const int n = static_cast<int>(std::min<std::size_t>(threads_, pending.size()));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(worker);
-  if (n > 0) worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 // ---- the plan ----
 
@@ -413,6 +380,7 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
   run["seconds"] = out.seconds;
   run["n_resumed"] = out.n_resumed;
   run["scheduler"] = scheduler.Describe();
+  if (const std::vector<long> rss = scheduler.WorkerPeakRssKb(); !rss.empty()) run["worker_peak_rss_kb"] = rss;
   j["run"] = run;
   WriteTextAtomically(dir / "campaign.json", [&](std::ostream& os) { os << j.dump(2) << '\n'; });
   out.files.push_back("campaign.json");

@@ -1,7 +1,7 @@
 // Probe campaigns (issue 13, docs/cli.md "campaign", docs/file-formats.md "Campaign folder"):
 // every probe set over many states in one run, with one or both engines, as independent
-// (state, engine, direction) tasks executed by a TaskScheduler (threads, or MPI ranks:
-// campaign_mpi.h), recorded one by one in a journal so that an interrupted campaign resumes.
+// (state, engine, direction) tasks executed by a TaskScheduler (worker processes:
+// campaign_workers.h, or MPI ranks: campaign_mpi.h), recorded one by one in a journal so that an interrupted campaign resumes.
 //
 // Determinism: a task's result depends only on its state, direction and the options (each
 // task builds its own quasistatic solver; nothing carries over between tasks), every result
@@ -80,28 +80,19 @@ using CampaignProgress = std::function<void(const CampaignProgressInfo&)>;
 
 // Executes tasks. Run calls `work(task)` for every task of `pending` (any order, any thread
 // or process) and `done(task, payload)` with its serialized result on the calling process,
-// one call at a time. Implementations: ThreadScheduler below, MpiScheduler (campaign_mpi.h).
+// one call at a time. Implementations: ProcessScheduler (campaign_workers.h), MpiScheduler
+// (campaign_mpi.h).
 class TaskScheduler {
  public:
   virtual ~TaskScheduler() = default;
   virtual void Run(const std::vector<int>& pending, const std::function<std::string(int)>& work,
                    const std::function<void(int, const std::string&)>& done) = 0;
-  virtual std::string Describe() const = 0;  // e.g. "2 threads", "2 ranks x 1 thread"
+  virtual std::string Describe() const = 0;  // e.g. "2 worker processes", "2 ranks x 1 thread"
+  // Peak resident set of each worker (kB), known after Run; empty if not measured.
+  virtual std::vector<long> WorkerPeakRssKb() const { return {}; }
 };
 
-// A pool of `threads` workers (0: all cores) pulling tasks in the order given.
-class ThreadScheduler : public TaskScheduler {
- public:
-  explicit ThreadScheduler(int threads);
-  void Run(const std::vector<int>& pending, const std::function<std::string(int)>& work,
-           const std::function<void(int, const std::string&)>& done) override;
-  std::string Describe() const override;
-  int threads() const { return threads_; }
-
- private:
-  int threads_;
-};
-int DefaultThreads();  // std::thread::hardware_concurrency(), at least 1
+int DefaultThreads();  // std::thread::hardware_concurrency(), at least 1 (the default worker count)
 
 struct CampaignSummary {
   enum class Status { kSuccess, kFailures };  // kFailures: some direction failed (in the tables)

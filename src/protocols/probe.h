@@ -97,7 +97,9 @@ struct ProbeDirectionResult {
 // One direction (its `direction` column = index) from `start` with options.solver. `solver`:
 // a quasistatic solver built on start.s0 to reuse (its symbolic analyses carry over from
 // earlier directions), or null for a fresh one (the result then depends on nothing but the
-// arguments, as a campaign needs). Thread-safe for distinct solvers.
+// arguments, as a campaign needs). Shares no state between calls, but CHOLMOD calls BLAS, and
+// the serial OpenBLAS is not thread-safe: run concurrent calls in separate processes
+// (campaign_workers.h).
 ProbeDirectionResult RunProbeDirection(const ProbeStart& start, const ProbeDirection& direction, int index,
                                        const ProbeOptions& options, QuasistaticSolver* solver = nullptr);
 
