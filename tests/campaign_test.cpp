@@ -151,6 +151,17 @@ TEST(Campaign, ThreadCountsAndMpiRanksGiveIdenticalTables) {
     ExpectSameCampaign(dir + "/t1", out, tables);
     EXPECT_EQ(nlohmann::json::parse(Slurp(out + "/campaign.json"))["run"]["ranks"], ranks);
   }
+  // Bad input under MPI: every rank checks, one message, exit 2, nothing written.
+  const std::string bad = dir + "/mpibad";
+  const int code = std::system((std::string(GRANPROBE_MPIEXEC) + " --allow-run-as-root --oversubscribe -np 2 " +
+                                GRANPROBE_CLI + " campaign " + st[0] + " --sets shear,sideways -o " + bad + " > " +
+                                bad + ".log 2>&1").c_str());
+  const std::string log = Slurp(bad + ".log");
+  std::printf("bad input on 2 ranks: exit %d: %s", WEXITSTATUS(code), log.substr(0, log.find('\n') + 1).c_str());
+  EXPECT_EQ(WEXITSTATUS(code), 2) << log;
+  EXPECT_EQ(log.find("granprobe: error:"), log.rfind("granprobe: error:")) << "one message: " << log;
+  EXPECT_NE(log.find("unknown probe set 'sideways'"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(bad));
 #else
   std::printf("built without MPI: the MPI runs are not tested\n");
 #endif
@@ -237,9 +248,9 @@ TEST(Campaign, KilledCampaignResumesToTheSameFilesAndRefusesChangedOptions) {
 TEST(Campaign, BadInputExitsTwoAndWritesNothing) {
   const std::string dir = testing::TempDir("campaign_bad");
   const std::vector<std::string> st = WriteFixtureStates(dir);
-  // A state out of equilibrium: one disk moved by 10⁻⁴ of the cell width.
+  // A state out of equilibrium: every fifth disk moved by 10⁻⁴ of the cell width.
   State moved = testing::ProbeTestState(1.2);
-  moved.s[7][0] += 1e-4;
+  for (std::size_t i = 0; i < moved.s.size(); i += 5) moved.s[i][0] += 1e-4;
   WriteState(moved, dir + "/moved.h5");
   // Another parameter set: μ = 0.5.
   State other = testing::ProbeTestState(1.4);

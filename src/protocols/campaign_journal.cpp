@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -52,6 +53,13 @@ bool NextRecord(const std::string& data, std::size_t& pos, std::string& body) {
 // "a,b" for a JSON array of scalars, the dump otherwise.
 std::string Show(const nlohmann::json& v) {
   if (v.is_string()) return v.get<std::string>();
+  if (v.is_number()) {  // short, unless that hides the difference
+    const double x = v.get<double>();
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.6g", x);
+    if (std::strtod(buf, nullptr) != x) std::snprintf(buf, sizeof buf, "%.17g", x);
+    return buf;
+  }
   if (v.is_array()) {
     std::string out;
     for (const auto& e : v) out += (out.empty() ? "" : ",") + Show(e);
