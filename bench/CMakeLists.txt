@@ -7,3 +7,7 @@ foreach(src ${BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE granprobe_lib benchmark::benchmark)
   add_dependencies(benchmarks ${name})
 endforeach()
+# A helper of bench/campaign_bench.sh (not a benchmark).
+add_executable(tile_state EXCLUDE_FROM_ALL ${CMAKE_CURRENT_SOURCE_DIR}/tile_state.cpp)
+target_link_libraries(tile_state PRIVATE granprobe_lib)
+add_dependencies(benchmarks tile_state)
