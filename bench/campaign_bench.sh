@@ -2,7 +2,7 @@
 # Campaign speed-up and memory (issue 13; docs/performance.md "Campaigns"): one investigation
 # point (a state at a biaxial stop, one probe set or all of them) with 1 and 2 worker
 # processes and, when granprobe was built with MPI, 1 and 2 MPI ranks. For each run: wall time
-# and peak RSS (/usr/bin/time -v), the per-worker peak RSS the campaign measures itself, the
+# CPU time, the share of the CPUs the job got and peak RSS (/usr/bin/time -v), the per-worker peak RSS the campaign measures itself, the
 # load average before and after (the machine may be shared: say so with the figures), and a
 # check that every run wrote the same tables (probes.csv without its `seconds` column).
 #
@@ -26,16 +26,19 @@ run() {  # name, command…
   load1=$(cut -d' ' -f1-3 /proc/loadavg)
   wall=$(sed -n 's/.*Elapsed (wall clock) time (h:mm:ss or m:ss): //p' "$out/$name.time")
   rss=$(sed -n 's/.*Maximum resident set size (kbytes): //p' "$out/$name.time")
+  cpu=$(sed -n 's/.*Percent of CPU this job got: //p' "$out/$name.time")
+  user=$(sed -n 's/.*User time (seconds): //p' "$out/$name.time")
+  sys=$(sed -n 's/.*System time (seconds): //p' "$out/$name.time")
   workers=$(python3 -c "import json,sys; r=json.load(open(sys.argv[1]))['run']; print(r.get('worker_peak_rss_kb','-'))" "$out/$name/campaign.json")
   tasks=$(python3 -c "import json,sys; j=json.load(open(sys.argv[1])); s=j['states'][0]; print(s['n_tasks'], round(sum(s['seconds'].values()),2))" "$out/$name/campaign.json")
-  say "| $name | $wall | $rss | $workers | $tasks | $load0 | $load1 |"
+  say "| $name | $wall | $user + $sys | $cpu | $rss | $workers | $tasks | $load0 | $load1 |"
   cut -d, -f1-25 "$out/$name/probes.csv" > "$out/$name.probes.noseconds"
 }
 
 say "campaign_bench: $(basename "$state"), sets $sets, options: ${extra:-none}; $(nproc) cores; $(date -u +%Y-%m-%dT%H:%MZ)"
 say ""
-say "| run | wall (m:ss) | peak RSS of the command (kB) | peak RSS per worker (kB) | tasks, sum of task seconds | load before | load after |"
-say "|---|---|---|---|---|---|---|"
+say "| run | wall (m:ss) | CPU user + sys (s) | CPU share the job got | peak RSS of the command (kB) | peak RSS per worker (kB) | tasks, sum of task wall seconds | load before | load after |"
+say "|---|---|---|---|---|---|---|---|---|"
 run workers1 "$gp" campaign "$state" --sets "$sets" --threads 1 $extra
 run workers2 "$gp" campaign "$state" --sets "$sets" --threads 2 $extra
 if command -v mpirun > /dev/null 2>&1 && "$gp" campaign --help | grep -q "MPI when started by mpirun"; then
