@@ -49,7 +49,11 @@ std::string Duration(double s) {
   return buf;
 }
 
+// At most one line every 5 s (and the last one): a campaign may have thousands of tasks.
 void Report(const CampaignProgressInfo& p) {
+  static double last = -1e9;
+  if (p.done < p.total && p.elapsed - last < 5.0) return;
+  last = p.elapsed;
   std::fprintf(stderr, "campaign: %d/%d tasks done (%d resumed), %d failed, %s elapsed, ETA %s\n", p.done, p.total,
                p.resumed, p.failed, Duration(p.elapsed).c_str(), Duration(p.eta).c_str());
 }

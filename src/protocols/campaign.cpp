@@ -275,6 +275,62 @@ std::string Campaign::RunTask(int task) const {
 
 // ---- the run ----
 
+nlohmann::json Campaign::SummaryJson(const std::vector<CampaignTaskResult>& results, const CampaignSummary& out,
+                                    const nlohmann::json& run) const {
+  nlohmann::json j;
+  j["format"] = "granprobe-campaign";
+  j["version"] = 1;
+  j["build"] = {{"version", GRANPROBE_VERSION}};
+  j["options"] = fingerprint_;
+  j["options"].erase("states");
+  j["options"].erase("format");
+  j["options"].erase("build");
+  nlohmann::json sets = nlohmann::json::array();
+  for (const CampaignSet& s : sets_)
+    sets.push_back({{"name", s.name}, {"first_direction", s.first_direction}, {"n_directions", s.n_directions}});
+  j["sets"] = sets;
+  nlohmann::json sts = nlohmann::json::array(), failures = nlohmann::json::array();
+  for (int s = 0; s < static_cast<int>(states_.size()); ++s) {
+    const CampaignState& cs = states_[s];
+    nlohmann::json seconds = nlohmann::json::object(), warnings = nlohmann::json::array();
+    int n_failed = 0, n_tasks = 0;
+    for (std::size_t t = 0; t < tasks_.size(); ++t) {
+      if (tasks_[t].state != s) continue;
+      const CampaignTaskResult& r = results[t];
+      const std::string engine = ToString(tasks_[t].engine);
+      seconds[engine] = seconds.value(engine, 0.0) + r.seconds;
+      ++n_tasks;
+      n_failed += r.result.failed;
+      for (const std::string& w : r.result.warnings) warnings.push_back(engine + ": " + w);
+      if (r.result.failed)
+        failures.push_back({{"state", cs.id}, {"engine", engine}, {"direction", tasks_[t].direction},
+                            {"label", cs.directions[tasks_[t].direction].label}, {"message", r.result.failure}});
+    }
+    sts.push_back({{"id", cs.id},
+                   {"path", cs.path},
+                   {"checksum", Hex(cs.checksum)},
+                   {"n_disks", cs.start.s0.NumDisks()},
+                   {"kappa", cs.start.s0.params.Kappa()},
+                   {"mu", cs.start.s0.params.mu},
+                   {"stress0", Vec(cs.start.stress0)},
+                   {"input_residual", cs.start.input_residual},
+                   {"n_directions", cs.directions.size()},
+                   {"n_tasks", n_tasks},
+                   {"n_failed", n_failed},
+                   {"warnings", warnings},
+                   {"seconds", seconds}});
+  }
+  j["states"] = sts;
+  j["failures"] = failures;
+  j["tables"] = out.files;
+  j["n_tasks"] = out.n_tasks;
+  j["n_failed"] = out.n_failed;
+  j["status"] = out.n_failed == 0 ? "success" : "failures";
+  j["run"] = run;
+  return j;
+}
+
+
 CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& progress,
                               const nlohmann::json& run_info) {
   Require(writer_, "Campaign::Run: only the writer runs the campaign");
@@ -325,63 +381,14 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
   for (std::size_t t = 0; t < tasks_.size(); ++t)
     out.n_records += static_cast<int>(results[t].result.records.size());
 
-  // campaign.json, last: its presence says the folder is complete.
-  nlohmann::json j;
-  j["format"] = "granprobe-campaign";
-  j["version"] = 1;
-  j["build"] = {{"version", GRANPROBE_VERSION}};
-  j["options"] = fingerprint_;
-  j["options"].erase("states");
-  j["options"].erase("format");
-  j["options"].erase("build");
-  nlohmann::json sets = nlohmann::json::array();
-  for (const CampaignSet& s : sets_)
-    sets.push_back({{"name", s.name}, {"first_direction", s.first_direction}, {"n_directions", s.n_directions}});
-  j["sets"] = sets;
-  nlohmann::json sts = nlohmann::json::array(), failures = nlohmann::json::array();
-  for (int s = 0; s < static_cast<int>(states_.size()); ++s) {
-    const CampaignState& cs = states_[s];
-    nlohmann::json seconds = nlohmann::json::object(), warnings = nlohmann::json::array();
-    int n_failed = 0, n_tasks = 0;
-    for (std::size_t t = 0; t < tasks_.size(); ++t) {
-      if (tasks_[t].state != s) continue;
-      const CampaignTaskResult& r = results[t];
-      const std::string engine = ToString(tasks_[t].engine);
-      seconds[engine] = seconds.value(engine, 0.0) + r.seconds;
-      ++n_tasks;
-      n_failed += r.result.failed;
-      for (const std::string& w : r.result.warnings) warnings.push_back(engine + ": " + w);
-      if (r.result.failed)
-        failures.push_back({{"state", cs.id}, {"engine", engine}, {"direction", tasks_[t].direction},
-                            {"label", cs.directions[tasks_[t].direction].label}, {"message", r.result.failure}});
-    }
-    sts.push_back({{"id", cs.id},
-                   {"path", cs.path},
-                   {"checksum", Hex(cs.checksum)},
-                   {"n_disks", cs.start.s0.NumDisks()},
-                   {"kappa", cs.start.s0.params.Kappa()},
-                   {"mu", cs.start.s0.params.mu},
-                   {"stress0", Vec(cs.start.stress0)},
-                   {"input_residual", cs.start.input_residual},
-                   {"n_directions", cs.directions.size()},
-                   {"n_tasks", n_tasks},
-                   {"n_failed", n_failed},
-                   {"warnings", warnings},
-                   {"seconds", seconds}});
-  }
-  j["states"] = sts;
-  j["failures"] = failures;
-  j["tables"] = out.files;
-  j["n_tasks"] = out.n_tasks;
-  j["n_failed"] = out.n_failed;
-  j["status"] = out.n_failed == 0 ? "success" : "failures";
   out.seconds = Since(t0);
   nlohmann::json run = run_info;
   run["seconds"] = out.seconds;
   run["n_resumed"] = out.n_resumed;
   run["scheduler"] = scheduler.Describe();
   if (const std::vector<long> rss = scheduler.WorkerPeakRssKb(); !rss.empty()) run["worker_peak_rss_kb"] = rss;
-  j["run"] = run;
+  // campaign.json, last: its presence says the folder is complete.
+  const nlohmann::json j = SummaryJson(results, out, run);
   WriteTextAtomically(dir / "campaign.json", [&](std::ostream& os) { os << j.dump(2) << '\n'; });
   out.files.push_back("campaign.json");
   out.files.push_back(kJournal);

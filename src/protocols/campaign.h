@@ -138,6 +138,8 @@ class Campaign {
  private:
   ProbeOptions EngineOptions(int state, ProbeSolver engine) const;
   const ProbeStart& StartWithModuli(int state) const;
+  nlohmann::json SummaryJson(const std::vector<CampaignTaskResult>& results, const CampaignSummary& out,
+                             const nlohmann::json& run) const;  // campaign.json
 
   CampaignOptions options_;
   bool writer_;

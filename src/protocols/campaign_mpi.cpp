@@ -55,7 +55,7 @@ namespace {
 constexpr int kTagRequest = 1;  // slot → rank 0: "<slot>\n<payload of its last task or nothing>"
 constexpr int kTagTask = 2;     // rank 0 → slot: {slot, task (−1: stop)}
 
-void Nap() { std::this_thread::sleep_for(std::chrono::microseconds(500)); }
+void Nap() { std::this_thread::sleep_for(std::chrono::milliseconds(2)); }
 
 // The task index of a serialized result ("task <index> …").
 int TaskOf(const std::string& payload) { return std::atoi(payload.c_str() + 5); }

@@ -39,35 +39,67 @@ double ToDouble(const std::string& s) {
 }
 int ToInt(const std::string& s) { return static_cast<int>(ToDouble(s)); }
 
-void PutVec(std::string& out, const Vec3& v) {
-  for (int a = 0; a < 3; ++a) out += "," + Num(v[a]);
-}
 
 }  // namespace
 
 std::string SerializeTaskResult(const CampaignTaskResult& r) {
   const ProbeDirectionResult& d = r.result;
-  std::string out = "task " + std::to_string(r.task) + " " + Num(r.seconds) + " " + (d.failed ? "1" : "0") + "\n";
-  if (d.failed) out += "failure " + d.failure + "\n";
+  // Appended piece by piece (GCC 12 warns, wrongly, on long chains of string + const char*).
+  std::string out;
+  auto field = [&out](const std::string& x) {
+    out += x;
+    out += ',';
+  };
+  out += "task ";
+  out += std::to_string(r.task);
+  out += ' ';
+  out += Num(r.seconds);
+  out += d.failed ? " 1\n" : " 0\n";
+  if (d.failed) {
+    out += "failure ";
+    out += d.failure;
+    out += '\n';
+  }
   for (const std::string& w : d.warnings) {
     std::string line = w;
     for (char& c : line)
       if (c == '\n') c = ' ';
-    out += "warning " + line + "\n";
+    out += "warning ";
+    out += line;
+    out += '\n';
   }
   for (const ProbeRecord& p : d.records) {
-    out += "row " + p.state + "," + std::to_string(p.direction) + "," + p.label + "," + Num(p.alpha) + "," + Num(p.k);
-    PutVec(out, p.dsig);
-    PutVec(out, p.deps);
-    PutVec(out, p.deps_e);
-    PutVec(out, p.deps_p);
-    out += "," + p.solver + "," + p.status + "," + std::to_string(p.iterations) + "," + Num(p.residual) + "," +
-           std::to_string(p.n_sliding) + "," + std::to_string(p.n_opened) + "," + std::to_string(p.n_created) + "," +
-           std::to_string(p.n_rattlers_removed) + "," + Num(p.seconds) + "\n";
+    out += "row ";
+    field(p.state);
+    field(std::to_string(p.direction));
+    field(p.label);
+    field(Num(p.alpha));
+    field(Num(p.k));
+    for (const Vec3* v : {&p.dsig, &p.deps, &p.deps_e, &p.deps_p})
+      for (int a = 0; a < 3; ++a) field(Num((*v)[a]));
+    field(p.solver);
+    field(p.status);
+    field(std::to_string(p.iterations));
+    field(Num(p.residual));
+    field(std::to_string(p.n_sliding));
+    field(std::to_string(p.n_opened));
+    field(std::to_string(p.n_created));
+    field(std::to_string(p.n_rattlers_removed));
+    out += Num(p.seconds);
+    out += '\n';
   }
-  for (const SlidingRecord& s : d.sliding)
-    out += "slide " + s.state + "," + std::to_string(s.direction) + "," + Num(s.k) + "," + std::to_string(s.i) + "," +
-           std::to_string(s.j) + "," + Num(s.normal_angle) + "," + Num(s.slip) + "," + Num(s.fn) + "\n";
+  for (const SlidingRecord& s : d.sliding) {
+    out += "slide ";
+    field(s.state);
+    field(std::to_string(s.direction));
+    field(Num(s.k));
+    field(std::to_string(s.i));
+    field(std::to_string(s.j));
+    field(Num(s.normal_angle));
+    field(Num(s.slip));
+    out += Num(s.fn);
+    out += '\n';
+  }
   return out;
 }
 
