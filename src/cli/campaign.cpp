@@ -155,7 +155,7 @@ void RunCampaignCommand(CampaignArgs& a) {
 
 void RegisterCampaign(CLI::App& app) {
   auto args = std::make_shared<CampaignArgs>();
-  CLI::App* cmd = app.add_subcommand("campaign", "probe sets over many states, on threads or MPI ranks, resumable");
+  CLI::App* cmd = app.add_subcommand("campaign", "probe sets over many states, on worker processes or MPI ranks, resumable");
   cmd->add_option("states", args->options.states, "equilibrated state files (HDF5); ids = file stems")->required();
   cmd->add_option("--sets", args->sets, "comma-separated probe sets: inplane, outofplane, shear, neutral")
       ->capture_default_str();
