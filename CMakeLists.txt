@@ -51,6 +51,15 @@ find_program(GRANPROBE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT GRANPROBE_PLOT_PYTHON)
   set(GRANPROBE_PLOT_PYTHON ${Python3_EXECUTABLE})
 endif()
+# `granprobe analyze` draws its figures with it (validation/plots); without matplotlib the
+# figures are skipped at run time, with a message.
+execute_process(COMMAND ${GRANPROBE_PLOT_PYTHON} -c "import matplotlib"
+  RESULT_VARIABLE GRANPROBE_PLOT_MATPLOTLIB_RC OUTPUT_QUIET ERROR_QUIET)
+if(GRANPROBE_PLOT_MATPLOTLIB_RC EQUAL 0)
+  message(STATUS "figures: ${GRANPROBE_PLOT_PYTHON} has matplotlib")
+else()
+  message(STATUS "figures: ${GRANPROBE_PLOT_PYTHON} has no matplotlib; analyze will skip the figures")
+endif()
 
 if(NOT GRANPROBE_FUZZ)
 # ---- the library: every .cpp under src/ (except the CLI) and solvers/ ----
@@ -68,6 +77,7 @@ target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} sui
 file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(granprobe ${GRANPROBE_CLI_SOURCES})
 target_link_libraries(granprobe PRIVATE granprobe_lib CLI11::CLI11)
+target_compile_definitions(granprobe PRIVATE GRANPROBE_PLOTS_DIR="${PROJECT_SOURCE_DIR}/validation/plots")
 endif()
 
 enable_testing()

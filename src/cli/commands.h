@@ -13,5 +13,6 @@ void RegisterAssemble(CLI::App& app);
 void RegisterBiaxial(CLI::App& app);
 void RegisterEquilibrate(CLI::App& app);
 void RegisterProbe(CLI::App& app);
+void RegisterAnalyze(CLI::App& app);
 
 }  // namespace granprobe::cli

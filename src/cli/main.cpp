@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   cli::RegisterBiaxial(app);
   cli::RegisterEquilibrate(app);
   cli::RegisterProbe(app);
+  cli::RegisterAnalyze(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);
