@@ -1,0 +1,44 @@
+"""Fig. 9: polar plots of the contact fabric z(theta) of each investigation point and of the
+sliding-contact fabric of the in-plane probe closest to alpha_NYC (largest amplitude), both
+normalized so that their angular average is a coordination number."""
+import math
+
+import common
+
+
+def rose(ax, rows, **style):
+    th = [math.radians(r["theta"]) for r in rows]
+    v = [r["value"] for r in rows]
+    th = th + [t + math.pi for t in th]
+    v = v + v
+    ax.plot(th + th[:1], v + v[:1], **style)
+
+
+def draw(data, out, pdf, curve):
+    import matplotlib.pyplot as plt
+    pts = common.points(data)
+    fab = common.read_table(data, "fabric.csv")
+    if not fab:
+        return None
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 5), subplot_kw={"projection": "polar"})
+    for i, p in enumerate(pts):
+        rows = common.by_state(fab, p["state"])
+        c = "C%d" % i
+        lab = r"$\sigma_2/\sigma_1$ = %.2f" % p["stress_ratio"]
+        rose(a, [r for r in rows if r["kind"] == "contact"], color=c, lw=1, label=lab)
+        sl = [r for r in rows if r["kind"] == "sliding" and r["set"] == "inplane"]
+        if not sl:
+            continue
+        best = min({r["alpha"] for r in sl}, key=lambda x: abs((x - p["alpha_NYC"] + 180) % 360 - 180))
+        sel = [r for r in sl if r["alpha"] == best]
+        rose(b, sel, color=c, lw=1, label=lab + r", $\alpha$ = %.0f°, k = %g" % (best, sel[0]["k"]))
+    a.set_title("contact fabric z(θ)")
+    b.set_title("sliding contacts z_s(θ)")
+    a.legend(fontsize=6, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
+    b.legend(fontsize=6, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
+    fig.tight_layout()
+    return common.save(fig, out, "fig9_fabric", pdf)
+
+
+if __name__ == "__main__":
+    common.standalone(draw)
