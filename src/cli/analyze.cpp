@@ -256,7 +256,7 @@ void RunAnalyze(AnalyzeArgs& a) {
               << " records): alpha_LD " << p.alpha_ld << ", alpha_NYC " << p.yield.alpha_nyc << " +- "
               << p.yield.alpha_uncertainty << ", alpha_PFD " << p.flow.alpha_pfd << " (spread " << p.flow.spread
               << "), C_P " << p.cp.modulus << " K_N (residual " << p.cp.relative_residual << ")\n";
-  std::cout << "analyze: " << files.size() << " tables, " << figures.size() << " figures -> " << a.output << "\n";
+  std::cout << "analyze: " << files.size() << " files, " << figures.size() << " figures -> " << a.output << "\n";
   if (!skipped.empty()) std::cout << "analyze: figures skipped: " << skipped << "\n";
 }
 

@@ -20,7 +20,7 @@ def draw(data, out, pdf, curve):
     fab = common.read_table(data, "fabric.csv")
     if not fab:
         return None
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 5), subplot_kw={"projection": "polar"})
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 6), subplot_kw={"projection": "polar"})
     for i, p in enumerate(pts):
         rows = common.by_state(fab, p["state"])
         c = "C%d" % i
@@ -32,11 +32,11 @@ def draw(data, out, pdf, curve):
         best = min({r["alpha"] for r in sl}, key=lambda x: abs((x - p["alpha_NYC"] + 180) % 360 - 180))
         sel = [r for r in sl if r["alpha"] == best]
         rose(b, sel, color=c, lw=1, label=lab + r", $\alpha$ = %.0f°, k = %g" % (best, sel[0]["k"]))
-    a.set_title("contact fabric z(θ)")
-    b.set_title("sliding contacts z_s(θ)")
-    a.legend(fontsize=6, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
-    b.legend(fontsize=6, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
-    fig.tight_layout()
+    a.set_title("contact fabric z(θ)", pad=18)
+    b.set_title("sliding contacts z_s(θ)", pad=18)
+    for ax in (a, b):
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.06))
+    fig.subplots_adjust(left=0.05, right=0.95, top=0.86, bottom=0.22, wspace=0.3)
     return common.save(fig, out, "fig9_fabric", pdf)
 
 
