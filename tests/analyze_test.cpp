@@ -37,54 +37,57 @@ std::vector<std::string> Lines(const fs::path& p) {
   return out;
 }
 
-struct Campaign {
-  std::string dir;       // scratch
-  std::string campaign;  // campaign folder: q1.40, every set
-  std::string q12;       // q1.20 state; q12_table its in-plane probes
-  std::string q12_table;
+// q1.20, probed in-plane (amplitudes 1–4) by the CLI: the plain table with --state.
+struct Table {
+  std::string dir, q12, q12_table;
 };
+const Table& TheTable() {
+  static const Table t = [] {
+    Table t;
+    t.dir = testing::TempDir("analyze_cli");
+    t.q12 = t.dir + "/q1.20.h5";
+    WriteState(testing::ProbeTestState(1.2), t.q12);
+    t.q12_table = t.dir + "/q1.20.csv";
+    const auto r = RunCli("probe " + t.q12 + " --set inplane --amplitudes 1:4 --quiet -o " + t.q12_table);
+    if (r.exit_code != 0) throw std::runtime_error("probe q1.20: " + r.err);
+    return t;
+  }();
+  return t;
+}
 
-// Probes by the CLI: q1.40 every set (amplitudes 1–4), q1.20 in-plane only. The q1.40 tables
-// are concatenated into one campaign folder, as `granprobe campaign` writes it: direction
-// indices repeat across the sets.
-const Campaign& TheCampaign() {
-  static const Campaign c = [] {
-    Campaign c;
-    c.dir = testing::TempDir("analyze_cli");
-    c.campaign = c.dir + "/campaign";
-    fs::create_directories(c.campaign + "/states");
-    WriteState(testing::ProbeTestState(1.4), c.campaign + "/states/q1.40.h5");
-    c.q12 = c.dir + "/q1.20.h5";
-    WriteState(testing::ProbeTestState(1.2), c.q12);
+// q1.40, every set (amplitudes 1–4), the tables concatenated into one campaign folder as
+// `granprobe campaign` writes it: direction indices repeat across the sets.
+std::string TheCampaign() {
+  static const std::string folder = [] {
+    const std::string dir = TheTable().dir, campaign = dir + "/campaign";
+    fs::create_directories(campaign + "/states");
+    WriteState(testing::ProbeTestState(1.4), campaign + "/states/q1.40.h5");
     std::vector<std::string> probes, sliding;
     for (const std::string set : {"inplane", "outofplane", "shear", "neutral"}) {
-      const std::string out = c.dir + "/" + set + ".csv";
-      const auto r = RunCli("probe " + c.campaign + "/states/q1.40.h5 --set " + set +
-                            " --amplitudes 1:4 --quiet -o " + out);
+      const std::string out = dir + "/" + set + ".csv";
+      const auto r = RunCli("probe " + campaign + "/states/q1.40.h5 --set " + set + " --amplitudes 1:4 --quiet -o " + out);
       if (r.exit_code != 0) throw std::runtime_error("probe " + set + ": " + r.err);
-      for (auto [table, into] : {std::pair{out, &probes}, {c.dir + "/" + set + ".sliding.csv", &sliding}}) {
+      for (auto [table, into] : {std::pair{out, &probes}, {dir + "/" + set + ".sliding.csv", &sliding}}) {
         std::vector<std::string> l = Lines(table);
         into->insert(into->end(), l.begin() + (into->empty() ? 0 : 1), l.end());
       }
     }
     for (auto [name, lines] : {std::pair{"probes.csv", &probes}, {"sliding.csv", &sliding}}) {
-      std::ofstream f(c.campaign + "/" + name);
+      std::ofstream f(campaign + "/" + name);
       for (const auto& l : *lines) f << l << "\n";
     }
-    std::ofstream(c.campaign + "/campaign.json")
+    std::ofstream(campaign + "/campaign.json")
         << R"({"states": [{"id": "q1.40", "path": "states/q1.40.h5"}], "sets": ["inplane", "outofplane", "shear", "neutral"]})";
-    c.q12_table = c.dir + "/q1.20.csv";
-    const auto r = RunCli("probe " + c.q12 + " --set inplane --amplitudes 1:4 --quiet -o " + c.q12_table);
-    if (r.exit_code != 0) throw std::runtime_error("probe q1.20: " + r.err);
-    return c;
+    return campaign;
   }();
-  return c;
+  return folder;
 }
 
 TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
-  const Campaign& c = TheCampaign();
+  const Table& c = TheTable();
+  const std::string campaign = TheCampaign();
   const std::string out = c.dir + "/analysis";
-  const auto r = RunCli("analyze " + c.campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + out);
+  const auto r = RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + out);
   std::printf("%s%s", r.out.c_str(), r.err.c_str());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(Slurp(out + "/analysis.json"));
@@ -134,7 +137,7 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
   }
   // Deterministic: a second run writes the same bytes.
   const std::string again = c.dir + "/analysis2";
-  ASSERT_EQ(RunCli("analyze " + c.campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + again + " --no-figures")
+  ASSERT_EQ(RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + again + " --no-figures")
                 .exit_code,
             0);
   for (const char* t : {"records.csv", "points.csv", "fabric.csv", "superposition.csv"})
@@ -142,7 +145,7 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
 }
 
 TEST(AnalyzeCli, WithoutMatplotlibWritesTheDataAndSaysWhy) {
-  const Campaign& c = TheCampaign();
+  const Table& c = TheTable();
   // A Python without site packages: the Debian matplotlib is not importable.
   const std::string py = c.dir + "/python-bare";
   std::ofstream(py) << "#!/bin/sh\nexec " << GRANPROBE_PLOT_PYTHON << " -S \"$@\"\n";
@@ -166,7 +169,7 @@ void ExpectBadInput(const std::string& args, const std::string& out, const std::
 }
 
 TEST(AnalyzeCli, BadInput) {
-  const Campaign& c = TheCampaign();
+  const Table& c = TheTable();
   std::vector<std::string> lines = Lines(c.q12_table);
   // A table without its deps2 column.
   const std::string missing = c.dir + "/missing.csv";

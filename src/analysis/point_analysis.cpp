@@ -163,7 +163,7 @@ void Superpose(const ProbeData& data, PointAnalysis& pa) {
     SuperpositionTerms t;
     t.elastic = pa.results[i].deps_e[1];
     t.inplane = sin_pfd * std::max(pa.results[i].dsig_hat, 0.0) *
-                std::max(0.0, InterpolateThroughOrigin(amp, compliance, std::hypot(d[0], d[1])));
+                std::max(0.0, InterpolateClamped(amp, compliance, std::hypot(d[0], d[1])));
     t.shear = InterpolateThroughOrigin(b.dsig3, e2, std::abs(d[2]));
     s.records.push_back(i);
     s.terms.push_back(t);

@@ -39,6 +39,15 @@ double InterpolateThroughOrigin(const std::vector<double>& x, const std::vector<
   return y[i - 1] + t * (y[i] - y[i - 1]);
 }
 
+double InterpolateClamped(const std::vector<double>& x, const std::vector<double>& y, double at) {
+  Require(!x.empty() && x.size() == y.size(), "interpolation: empty or mismatched table");
+  if (at <= x.front()) return y.front();
+  if (at >= x.back()) return y.back();
+  const size_t i = std::upper_bound(x.begin(), x.end(), at) - x.begin();
+  const double t = (at - x[i - 1]) / (x[i] - x[i - 1]);
+  return y[i - 1] + t * (y[i] - y[i - 1]);
+}
+
 SuperpositionStats CompareSuperposition(const std::vector<SuperpositionTerms>& predicted,
                                         const std::vector<double>& measured, const std::vector<double>& measured_plastic) {
   Require(predicted.size() == measured.size() && measured.size() == measured_plastic.size(),

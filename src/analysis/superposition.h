@@ -4,7 +4,7 @@
 //  - Superposition: for a combined probe δσ⃗ = (δσ1, δσ2, δσ3), the prediction
 //      δε2 ≈ (C⁻¹δσ⃗)₂ + sin(α_PFD)·[δσ̂]₊·s(|δσ_in|) + δε2ᴾ_shear(sign δσ3, |δσ3|)
 //    with δσ̂ = N_C·δσ⃗, s(a) the in-plane compliance 1/C_P fitted at each amplitude and
-//    interpolated linearly in a = |(δσ1, δσ2)|, and δε2ᴾ_shear the in-plane δε2ᴾ of the shear
+//    interpolated linearly in a = |(δσ1, δσ2)| (constant beyond the amplitudes probed), and δε2ᴾ_shear the in-plane δε2ᴾ of the shear
 //    probe of the same sign, interpolated linearly in |δσ3| (through the origin below the
 //    smallest amplitude, linearly extrapolated beyond the largest).
 #pragma once
@@ -26,6 +26,8 @@ CouplingEstimate EstimateCoupling(const std::vector<Eigen::Vector2d>& inplane_pl
 // A tabulated function y(x), x ≥ 0 increasing, evaluated by linear interpolation: through the
 // origin below x_0, extrapolated from the last two points beyond x_{n−1}. Needs n ≥ 1.
 double InterpolateThroughOrigin(const std::vector<double>& x, const std::vector<double>& y, double at);
+// The same table, held constant outside [x_0, x_{n−1}] (for ratios such as a compliance).
+double InterpolateClamped(const std::vector<double>& x, const std::vector<double>& y, double at);
 
 struct SuperpositionTerms {
   double elastic = 0, inplane = 0, shear = 0;

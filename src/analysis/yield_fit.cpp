@@ -31,13 +31,17 @@ Sums Accumulate(const std::vector<YieldSample>& s, int groups, double alpha0) {
 }
 
 // Residual S(α0) with the optimal A_k (A_k ≥ 0: a negative amplitude would mean plastic
-// strain opposite to the loading, which the model does not describe).
+// strain opposite to the loading, which the model does not describe). Summed as Σ (y − A c)²
+// rather than Σy² − Σ(yc)²/Σc², whose cancellation would limit α_NYC to ~10⁻⁶°.
 double Residual(const std::vector<YieldSample>& s, int groups, double alpha0) {
   const Sums t = Accumulate(s, groups, alpha0);
-  double r = t.yy;
-  for (int g = 0; g < groups; ++g)
-    if (t.cc[g] > 0 && t.yc[g] > 0) r -= t.yc[g] * t.yc[g] / t.cc[g];
-  return std::max(r, 0.0);
+  double r = 0;
+  for (const auto& x : s) {
+    const double c = std::max(0.0, std::cos((x.alpha - alpha0) * kRad));
+    const double a = t.cc[x.group] > 0 ? std::max(0.0, t.yc[x.group] / t.cc[x.group]) : 0.0;
+    r += (x.magnitude - a * c) * (x.magnitude - a * c);
+  }
+  return r;
 }
 
 }  // namespace
