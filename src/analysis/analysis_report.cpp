@@ -48,6 +48,7 @@ int MostLoadedFabric(const ProbeData& data, const PointAnalysis& p) {
 json PointJson(const ProbeData& data, const PointAnalysis& p) {
   json j;
   j["state"] = p.state;
+  j["solver"] = p.solver;
   j["stress0"] = {p.stress0[0], p.stress0[1], p.stress0[2]};
   j["stress_ratio"] = p.stress_ratio;
   j["kappa"] = p.kappa;
@@ -158,6 +159,7 @@ json AnalysisJson(const ProbeData& data, const std::vector<PointAnalysis>& point
   for (const PointAnalysis& p : points) {
     j["points"].push_back(PointJson(data, p));
     table.push_back({{"state", p.state},
+                     {"solver", p.solver},
                      {"stress_ratio", p.stress_ratio},
                      {"C_P", Number(p.cp.modulus)},
                      {"uncertainty", Number(p.cp.modulus_uncertainty)},
@@ -194,23 +196,23 @@ std::vector<std::string> WriteAnalysisTables(const std::string& dir, const Probe
       }
   });
   Table(dir, "amplitudes.csv", w, [&](std::ostream& o) {
-    o << "state,k,dsig,alpha_NYC,alpha_NYC_uncertainty,deps_max,deps_max_overall_fit,yield_residual,C_P,"
+    o << "state,solver,k,dsig,alpha_NYC,alpha_NYC_uncertainty,deps_max,deps_max_overall_fit,yield_residual,C_P,"
          "C_P_uncertainty,C_P_residual,n_records\n";
     for (const PointAnalysis& p : points)
       for (size_t a = 0; a < p.amplitudes.size(); ++a) {
         const AmplitudeResult& r = p.amplitudes[a];
-        o << p.state << ',' << r.k << ',' << r.dsig << ',' << r.yield.alpha_nyc << ',' << r.yield.alpha_uncertainty
+        o << p.state << ',' << p.solver << ',' << r.k << ',' << r.dsig << ',' << r.yield.alpha_nyc << ',' << r.yield.alpha_uncertainty
           << ',' << r.yield.amplitude[0] << ',' << p.yield.amplitude[a] << ',' << r.yield.relative_residual << ','
           << r.cp.modulus << ',' << r.cp.modulus_uncertainty << ',' << r.cp.relative_residual << ','
           << r.cp.n_records << '\n';
       }
   });
   Table(dir, "points.csv", w, [&](std::ostream& o) {
-    o << "state,stress_ratio,kappa,alpha_LD,alpha_NYC,alpha_NYC_uncertainty,alpha_PFD,alpha_PFD_spread,NYC_minus_LD,"
+    o << "state,solver,stress_ratio,kappa,alpha_LD,alpha_NYC,alpha_NYC_uncertainty,alpha_PFD,alpha_PFD_spread,NYC_minus_LD,"
          "PFD_minus_NYC,deps_max,C_P,C_P_uncertainty,C_P_residual,C_P_exponent,shear_positive,shear_negative\n";
     for (const PointAnalysis& p : points) {
       auto shear = [](const ShearBranch& b) { return b.present ? b.fit.modulus : std::nan(""); };
-      o << p.state << ',' << p.stress_ratio << ',' << p.kappa << ',' << p.alpha_ld << ',' << p.yield.alpha_nyc << ','
+      o << p.state << ',' << p.solver << ',' << p.stress_ratio << ',' << p.kappa << ',' << p.alpha_ld << ',' << p.yield.alpha_nyc << ','
         << p.yield.alpha_uncertainty << ',' << p.flow.alpha_pfd << ',' << p.flow.spread << ','
         << DegreesDifference(p.yield.alpha_nyc, p.alpha_ld) << ',' << DegreesDifference(p.flow.alpha_pfd, p.yield.alpha_nyc)
         << ',' << p.deps_max << ',' << p.cp.modulus << ',' << p.cp.modulus_uncertainty << ','
@@ -219,33 +221,33 @@ std::vector<std::string> WriteAnalysisTables(const std::string& dir, const Probe
     }
   });
   Table(dir, "cp_table.csv", w, [&](std::ostream& o) {
-    o << "stress_ratio,state,C_P,C_P_uncertainty,C_P_residual,n_records,C_P_smallest_amplitude,C_P_largest_amplitude\n";
+    o << "stress_ratio,state,solver,C_P,C_P_uncertainty,C_P_residual,n_records,C_P_smallest_amplitude,C_P_largest_amplitude\n";
     for (const PointAnalysis& p : points)
-      o << p.stress_ratio << ',' << p.state << ',' << p.cp.modulus << ',' << p.cp.modulus_uncertainty << ','
+      o << p.stress_ratio << ',' << p.state << ',' << p.solver << ',' << p.cp.modulus << ',' << p.cp.modulus_uncertainty << ','
         << p.cp.relative_residual << ',' << p.cp.n_records << ',' << p.amplitudes.front().cp.modulus << ','
         << p.amplitudes.back().cp.modulus << '\n';
   });
   Table(dir, "superposition.csv", w, [&](std::ostream& o) {
-    o << "state,set,direction,label,k,dsig1,dsig2,dsig3,deps2,deps2_elastic,deps2_inplane,deps2_shear,"
+    o << "state,solver,set,direction,label,k,dsig1,dsig2,dsig3,deps2,deps2_elastic,deps2_inplane,deps2_shear,"
          "deps2_predicted,deps_p2\n";
     for (const PointAnalysis& p : points)
       for (size_t s = 0; s < p.superposition.records.size(); ++s) {
         const int i = p.superposition.records[s];
         const AnalysisRecord& a = data.records[p.records[i]];
         const SuperpositionTerms& t = p.superposition.terms[s];
-        o << p.state << ',' << a.set << ',' << a.probe.direction << ',' << a.probe.label << ',' << a.probe.k;
+        o << p.state << ',' << p.solver << ',' << a.set << ',' << a.probe.direction << ',' << a.probe.label << ',' << a.probe.k;
         v3(o, a.probe.dsig);
         o << ',' << a.probe.deps[1] << ',' << t.elastic << ',' << t.inplane << ',' << t.shear << ',' << t.Predicted()
           << ',' << p.results[i].deps_p[1] << '\n';
       }
   });
   Table(dir, "fabric.csv", w, [&](std::ostream& o) {
-    o << "state,kind,set,direction,label,alpha,k,theta,value\n";
+    o << "state,solver,kind,set,direction,label,alpha,k,theta,value\n";
     for (const PointAnalysis& p : points) {
       if (p.contact_fabric.n_disks == 0) continue;
       const AngularDistribution& c = p.contact_fabric.fabric;
       for (size_t b = 0; b < c.center.size(); ++b)
-        o << p.state << ",contact,,,,,," << c.center[b] << ',' << c.value[b] << '\n';
+        o << p.state << ',' << p.solver << ",contact,,,,,," << c.center[b] << ',' << c.value[b] << '\n';
       for (const PathFabric& f : p.fabrics) {
         const AnalysisRecord& a = data.records[p.records[f.record]];
         const Vec3& s = a.probe.dsig;
@@ -253,7 +255,7 @@ std::vector<std::string> WriteAnalysisTables(const std::string& dir, const Probe
                                                         : std::numeric_limits<double>::quiet_NaN();
         for (const auto* d : {&f.sliding, &f.slip})
           for (size_t b = 0; b < d->center.size(); ++b)
-            o << p.state << ',' << (d == &f.sliding ? "sliding" : "slip") << ',' << a.set << ',' << a.probe.direction
+            o << p.state << ',' << p.solver << ',' << (d == &f.sliding ? "sliding" : "slip") << ',' << a.set << ',' << a.probe.direction
               << ',' << a.probe.label << ',' << alpha << ',' << a.probe.k << ',' << d->center[b] << ',' << d->value[b] << '\n';
       }
     }

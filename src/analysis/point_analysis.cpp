@@ -236,6 +236,7 @@ PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& record
           "state " + input.state_id + ": the elastic moduli are singular");
   PointAnalysis pa;
   pa.state = input.state_id;
+  pa.solver = input.solver;
   pa.stress0 = input.stress0;
   pa.stress_ratio = input.stress0[1] / input.stress0[0];
   pa.kappa = input.kappa;

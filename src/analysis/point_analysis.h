@@ -27,6 +27,7 @@ struct PointAnalysisOptions {
 // What the analysis needs to know about the state of the point.
 struct PointInput {
   std::string state_id;
+  std::string solver;           // the records' solver (a point is a state and a solver)
   Vec3 stress0 = Vec3::Zero();  // σ⃗₀ (P)
   double kappa = 0;             // K_N / P
   Mat3 C = Mat3::Zero();        // elastic moduli, units of P (δσ⃗ = C·δε⃗ᴱ)
@@ -73,6 +74,7 @@ struct SuperpositionResult {
 
 struct PointAnalysis {
   std::string state;
+  std::string solver;
   Vec3 stress0 = Vec3::Zero();
   double stress_ratio = 0;   // σ22/σ11
   double kappa = 0;

@@ -220,6 +220,7 @@ void RunAnalyze(AnalyzeArgs& a) {
     const State& s = states.at(key.first);
     PointInput pi;
     pi.state_id = key.first;
+    pi.solver = key.second;
     pi.stress0 = StressVec3(s);
     pi.kappa = s.params.Kappa();
     pi.C = moduli.at(key.first);
@@ -252,7 +253,7 @@ void RunAnalyze(AnalyzeArgs& a) {
   }
   std::cout << std::setprecision(4);
   for (const PointAnalysis& p : points)
-    std::cout << "analyze: " << p.state << " (s2/s1 = " << p.stress_ratio << ", " << p.records.size()
+    std::cout << "analyze: " << p.state << " (" << p.solver << ", s2/s1 = " << p.stress_ratio << ", " << p.records.size()
               << " records): alpha_LD " << p.alpha_ld << ", alpha_NYC " << p.yield.alpha_nyc << " +- "
               << p.yield.alpha_uncertainty << ", alpha_PFD " << p.flow.alpha_pfd << " (spread " << p.flow.spread
               << "), C_P " << p.cp.modulus << " K_N (residual " << p.cp.relative_residual << ")\n";

@@ -37,6 +37,21 @@ def by_state(rows, state):
     return [r for r in rows if r["state"] == state]
 
 
+def of(rows, point):
+    """The rows of one investigation point (a state and a solver)."""
+    return [r for r in rows if r["state"] == point["state"] and r.get("solver") == point.get("solver")]
+
+
+def label(point, solvers):
+    """Legend text of a point: its stress ratio, and its solver when several are shown."""
+    text = r"$\sigma_2/\sigma_1$ = %.2f" % point["stress_ratio"]
+    return text + (" (%s)" % point["solver"] if len(solvers) > 1 else "")
+
+
+def solvers(points_rows):
+    return sorted({p.get("solver") for p in points_rows})
+
+
 def save(fig, out_dir, name, pdf):
     """Writes name.png (and name.pdf); returns the file names. No time stamps: deterministic."""
     files = []

@@ -11,7 +11,7 @@ def draw(data, out, pdf, curve):
     if not rec:
         return None
     state = rec[0]["state"]
-    rows = common.by_state(rec, state)
+    rows = [r for r in rec if r["state"] == state and r["solver"] == rec[0]["solver"]]
     last = {}
     for r in rows:
         key = (r["set"], r["direction"], r["label"])

@@ -16,7 +16,7 @@ def draw(data, out, pdf, curve):
     fig, axes = plt.subplots(nr, nc, figsize=(5 * nc, 4.6 * nr), squeeze=False)
     for ax, p in zip(axes.flat, pts):
         kap = p["kappa"]
-        rows = [r for r in common.by_state(rec, p["state"]) if r["set"] == "inplane"]
+        rows = [r for r in common.of(rec, p) if r["set"] == "inplane"]
         ax.plot([kap * r["deps_e1"] for r in rows], [kap * r["deps_e2"] for r in rows], "o", ms=2.5, color="C0",
                 label="elastic")
         ax.plot([kap * r["deps_p1"] for r in rows], [kap * r["deps_p2"] for r in rows], "s", ms=2.5, color="C3",
@@ -28,7 +28,7 @@ def draw(data, out, pdf, curve):
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(r"$\kappa\,\delta\varepsilon_1$")
         ax.set_ylabel(r"$\kappa\,\delta\varepsilon_2$")
-        ax.set_title(r"%s, $\sigma_2/\sigma_1$ = %.2f" % (p["state"], p["stress_ratio"]))
+        ax.set_title(p["state"] + ", " + common.label(p, common.solvers(pts)))
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(pts):]:
         ax.axis("off")

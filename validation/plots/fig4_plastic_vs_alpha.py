@@ -17,8 +17,8 @@ def draw(data, out, pdf, curve):
     fig, axes = plt.subplots(nr, nc, figsize=(5.5 * nc, 4.2 * nr), squeeze=False)
     for ax, p in zip(axes.flat, pts):
         kap = p["kappa"]
-        rows = [r for r in common.by_state(rec, p["state"]) if r["set"] == "inplane"]
-        amps = common.by_state(amp, p["state"])
+        rows = [r for r in common.of(rec, p) if r["set"] == "inplane"]
+        amps = common.of(amp, p)
         cmap = plt.get_cmap("viridis")
         for i, a in enumerate(amps):
             c = cmap(i / max(1, len(amps) - 1))
@@ -33,7 +33,7 @@ def draw(data, out, pdf, curve):
         ax.set_xlim(0, 360)
         ax.set_xlabel(r"$\alpha$ (degrees)")
         ax.set_ylabel(r"$\kappa\,|\delta\vec\varepsilon^P|$")
-        ax.set_title(r"%s, $\sigma_2/\sigma_1$ = %.2f" % (p["state"], p["stress_ratio"]))
+        ax.set_title(p["state"] + ", " + common.label(p, common.solvers(pts)))
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(pts):]:
         ax.axis("off")

@@ -12,11 +12,11 @@ def draw(data, out, pdf, curve):
     fig, ax = plt.subplots(figsize=(6, 4.6))
     for i, p in enumerate(pts):
         kap = p["kappa"]
-        rows = [r for r in common.by_state(rec, p["state"]) if r["set"] == "inplane"]
+        rows = [r for r in common.of(rec, p) if r["set"] == "inplane"]
         x = [max(r["dsig_hat"], 0.0) for r in rows]
         c = "C%d" % i
         ax.plot(x, [kap * r["deps_p_norm"] for r in rows], "o", ms=2.5, color=c,
-                label=r"$\sigma_2/\sigma_1$ = %.2f: $C_P$ = %.3g $K_N$" % (p["stress_ratio"], p["C_P"]))
+                label=common.label(p, common.solvers(pts)) + r": $C_P$ = %.3g $K_N$" % p["C_P"])
         if common.finite(p["C_P"]) and p["C_P"] > 0:
             xm = max(x)
             ax.plot([0, xm], [0, xm / p["C_P"]], "-", color=c, lw=0.8)

@@ -11,12 +11,12 @@ def draw(data, out, pdf, curve):
         return None
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.4))
     for i, p in enumerate(pts):
-        rows = sorted(common.by_state(rec, p["state"]), key=lambda r: r["dsig3"])
+        rows = sorted(common.of(rec, p), key=lambda r: r["dsig3"])
         if not rows:
             continue
         kap = p["kappa"]
         c = "C%d" % i
-        lab = r"$\sigma_2/\sigma_1$ = %.2f" % p["stress_ratio"]
+        lab = common.label(p, common.solvers(pts))
         a.plot([r["dsig3"] for r in rows], [kap * r["deps3"] for r in rows], "o-", ms=3, lw=0.6, color=c,
                label=lab + " total")
         a.plot([r["dsig3"] for r in rows], [kap * r["deps_p3"] for r in rows], "s--", ms=3, lw=0.6, color=c,

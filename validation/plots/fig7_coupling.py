@@ -16,7 +16,7 @@ def draw(data, out, pdf, curve):
     styles = {"inplane": ("o", "0.6"), "outofplane": ("s", "C1"), "shear": ("^", "C2")}
     for ax, p in zip(axes.flat, pts):
         kap = p["kappa"]
-        rows = common.by_state(rec, p["state"])
+        rows = common.of(rec, p)
         ext = 1e-12
         for s, (m, c) in styles.items():
             sel = [r for r in rows if r["set"] == s]
@@ -28,7 +28,7 @@ def draw(data, out, pdf, curve):
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(r"$\kappa\,\delta\varepsilon^P_1$")
         ax.set_ylabel(r"$\kappa\,\delta\varepsilon^P_2$")
-        ax.set_title(r"%s, $\sigma_2/\sigma_1$ = %.2f" % (p["state"], p["stress_ratio"]))
+        ax.set_title(p["state"] + ", " + common.label(p, common.solvers(pts)))
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(pts):]:
         ax.axis("off")

@@ -12,14 +12,14 @@ def draw(data, out, pdf, curve):
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.6))
     lo, hi = 0.0, 0.0
     for i, p in enumerate(pts):
-        rows = common.by_state(sup, p["state"])
+        rows = common.of(sup, p)
         if not rows:
             continue
         kap = p["kappa"]
         c = "C%d" % i
         m = [kap * r["deps2"] for r in rows]
         pr = [kap * r["deps2_predicted"] for r in rows]
-        a.plot(m, pr, "o", ms=2.5, color=c, label=r"$\sigma_2/\sigma_1$ = %.2f" % p["stress_ratio"])
+        a.plot(m, pr, "o", ms=2.5, color=c, label=common.label(p, common.solvers(pts)))
         b.plot([kap * r["deps_p2"] for r in rows], [kap * (r["deps2_inplane"] + r["deps2_shear"]) for r in rows], "o",
                ms=2.5, color=c)
         lo, hi = min([lo] + m + pr), max([hi] + m + pr)

@@ -22,9 +22,9 @@ def draw(data, out, pdf, curve):
         return None
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 6), subplot_kw={"projection": "polar"})
     for i, p in enumerate(pts):
-        rows = common.by_state(fab, p["state"])
+        rows = common.of(fab, p)
         c = "C%d" % i
-        lab = r"$\sigma_2/\sigma_1$ = %.2f" % p["stress_ratio"]
+        lab = common.label(p, common.solvers(pts))
         rose(a, [r for r in rows if r["kind"] == "contact"], color=c, lw=1, label=lab)
         sl = [r for r in rows if r["kind"] == "sliding" and r["set"] == "inplane"]
         if not sl:
