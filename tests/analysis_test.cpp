@@ -269,6 +269,25 @@ TEST(AnalyzePoint, NoisyRecordsWithinDerivedBounds) {
   }
 }
 
+TEST(AnalyzePoint, FailedRecordsAreLeftOutAndTheCompleteAmplitudesFitted) {
+  Law law;
+  law.sublinear = 1.0;
+  ProbeData data = MakeRecords(law, OneToTwelve());
+  // Direction 5 (150°, the most plastic) fails from k = 6 on, as near failure.
+  for (AnalysisRecord& a : data.records)
+    if (a.kind == ProbeKind::kInPlane && a.probe.direction == 5 && a.probe.k >= 6) a.converged = false;
+  const PointAnalysis p = Analyze(data, law);
+  EXPECT_EQ(p.n_failed, 7);
+  EXPECT_EQ(p.n_inplane_directions, 12);
+  EXPECT_EQ(p.k_complete, 5);
+  EXPECT_EQ(p.amplitudes[5].n_directions, 11);
+  // The complete fit sees k = 1…5 only: Σx² weights k², compliance k/(k+1).
+  double num = 0, den = 0;
+  for (int k = 1; k <= 5; ++k) num += k * k * (k / (k + 1.0)), den += k * k;
+  EXPECT_NEAR(p.cp_complete.modulus / (law.cp * den / num), 1, 1e-9);
+  EXPECT_EQ(p.cp_complete.n_records, 12 * 5);
+}
+
 TEST(AnalyzePoint, RefusesTooFewDirections) {
   const Law law;
   ProbeData data = MakeRecords(law, {1, 2});

@@ -69,6 +69,7 @@ json PointJson(const ProbeData& data, const PointAnalysis& p) {
     json c = FitJson(r.cp);
     c["k"] = r.k;
     c["dsig"] = r.dsig;
+    c["n_directions"] = r.n_directions;
     cp_per.push_back(c);
   }
   j["alpha_NYC"] = {{"value", p.yield.alpha_nyc},       {"uncertainty", p.yield.alpha_uncertainty},
@@ -85,6 +86,9 @@ json PointJson(const ProbeData& data, const PointAnalysis& p) {
   cp["exponent"] = Number(p.cp_exponent);
   cp["smallest_over_overall"] = Number(p.amplitudes.front().cp.modulus / p.cp.modulus);
   cp["per_amplitude"] = cp_per;
+  cp["complete"] = FitJson(p.cp_complete);
+  cp["complete"]["k_max"] = p.k_complete;
+  cp["complete"]["n_directions"] = p.n_inplane_directions;
   j["C_P"] = cp;
   auto shear = [&](const ShearBranch& b) -> json {
     if (!b.present) return nullptr;
@@ -164,7 +168,9 @@ json AnalysisJson(const ProbeData& data, const std::vector<PointAnalysis>& point
                      {"C_P", Number(p.cp.modulus)},
                      {"uncertainty", Number(p.cp.modulus_uncertainty)},
                      {"residual", p.cp.relative_residual},
-                     {"n_records", p.cp.n_records}});
+                     {"n_records", p.cp.n_records},
+                     {"k_complete", p.k_complete},
+                     {"C_P_complete", Number(p.cp_complete.modulus)}});
   }
   j["cp_table"] = table;
   j["warnings"] = data.warnings;
@@ -221,11 +227,12 @@ std::vector<std::string> WriteAnalysisTables(const std::string& dir, const Probe
     }
   });
   Table(dir, "cp_table.csv", w, [&](std::ostream& o) {
-    o << "stress_ratio,state,solver,C_P,C_P_uncertainty,C_P_residual,n_records,C_P_smallest_amplitude,C_P_largest_amplitude\n";
+    o << "stress_ratio,state,solver,C_P,C_P_uncertainty,C_P_residual,n_records,C_P_smallest_amplitude,C_P_largest_amplitude,k_complete,C_P_complete,C_P_complete_uncertainty\n";
     for (const PointAnalysis& p : points)
       o << p.stress_ratio << ',' << p.state << ',' << p.solver << ',' << p.cp.modulus << ',' << p.cp.modulus_uncertainty << ','
         << p.cp.relative_residual << ',' << p.cp.n_records << ',' << p.amplitudes.front().cp.modulus << ','
-        << p.amplitudes.back().cp.modulus << '\n';
+        << p.amplitudes.back().cp.modulus << ',' << p.k_complete << ',' << p.cp_complete.modulus << ','
+        << p.cp_complete.modulus_uncertainty << '\n';
   });
   Table(dir, "superposition.csv", w, [&](std::ostream& o) {
     o << "state,solver,set,direction,label,k,dsig1,dsig2,dsig3,deps2,deps2_elastic,deps2_inplane,deps2_shear,"

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <set>
+#include <sstream>
 
 #include "src/model/error.h"
 
@@ -109,6 +111,19 @@ void FitInPlane(const ProbeData& data, const PointAnalysisOptions& o, PointAnaly
     n += 1, sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
   }
   pa.cp_exponent = n >= 2 && n * sxx - sx * sx > 0 ? (n * sxy - sx * sy) / (n * sxx - sx * sx) : kNaN;
+  // Amplitudes at which every in-plane direction converged, from the smallest on.
+  for (AmplitudeResult& r : pa.amplitudes) r.n_directions = static_cast<int>(by_k[r.k].size());
+  for (const AmplitudeResult& r : pa.amplitudes) {
+    if (r.n_directions < pa.n_inplane_directions) break;
+    pa.k_complete = r.k;
+  }
+  if (pa.k_complete > 0) {
+    std::vector<double> xc, yc;
+    for (int i : in)
+      if (data.records[pa.records[i]].probe.k <= pa.k_complete)
+        xc.push_back(pa.results[i].dsig_hat), yc.push_back(pa.results[i].deps_p.norm());
+    pa.cp_complete = FitThroughOrigin(xc, yc, pa.kappa);
+  }
 }
 
 void FitShear(const ProbeData& data, PointAnalysis& pa) {
@@ -242,20 +257,27 @@ PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& record
   pa.kappa = input.kappa;
   pa.C = input.C / input.kappa;
   pa.alpha_ld = std::atan2(input.stress0[1], input.stress0[0]) * kDeg;
+  std::set<int> inplane_paths;
   for (int r : records) {
     Require(data.records[r].probe.state == input.state_id, "AnalyzePoint: a record of another state");
+    if (data.records[r].kind == ProbeKind::kInPlane) inplane_paths.insert(data.records[r].path);
     if (data.records[r].converged)
       pa.records.push_back(r);
     else
       ++pa.n_failed;
   }
+  pa.n_inplane_directions = static_cast<int>(inplane_paths.size());
   if (pa.n_failed > 0)
     pa.warnings.push_back("state " + pa.state + ": " + std::to_string(pa.n_failed) +
                           " records not converged were left out");
   Decompose(data, input.C, pa);
   if (pa.elastic_check > options.elastic_check_tolerance)
-    pa.warnings.push_back("state " + pa.state + ": the table's elastic strains differ from C^-1 dsig of the state by " +
-                          std::to_string(pa.elastic_check) + " (relative); the state's moduli are used");
+  {
+    std::ostringstream w;
+    w << std::setprecision(3) << "state " << pa.state << ": the table's elastic strains differ from C^-1 dsig of the state by "
+      << pa.elastic_check << " (relative); the state's moduli are used";
+    pa.warnings.push_back(w.str());
+  }
   FitInPlane(data, options, pa);
   FitShear(data, pa);
   Superpose(data, pa);

@@ -39,6 +39,7 @@ struct AmplitudeResult {
   double dsig = 0;  // |δσ⃗| (P)
   YieldFit yield;   // this amplitude alone (amplitude[0] = δε_MAX)
   OriginFit cp;     // C_P from this amplitude alone
+  int n_directions = 0;  // in-plane directions converged at this amplitude
 };
 
 struct ShearBranch {
@@ -86,6 +87,12 @@ struct PointAnalysis {
   double deps_max = 0;       // δε_MAX at the largest amplitude (raw strain)
   OriginFit cp;              // all in-plane records
   double cp_exponent = 0;    // δε_MAX ∝ |δσ⃗|^exponent over the amplitudes (1: linear)
+  // When some in-plane directions failed (e.g. unstable near failure), the overall fits lack
+  // their largest records; C_P is then also fitted over the amplitudes up to the last one at
+  // which every in-plane direction converged (k_complete; 0 if none).
+  int n_inplane_directions = 0;  // in-plane paths of the point (converged or not)
+  double k_complete = 0;
+  OriginFit cp_complete;
   ShearBranch shear_positive, shear_negative;
   CouplingEstimate coupling_outofplane, coupling_shear;
   SuperpositionResult superposition;
