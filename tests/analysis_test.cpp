@@ -3,12 +3,12 @@
 // normal α_NYC, a flow direction α_PFD, a plastic modulus C_P, shear plastic moduli per sign,
 // with and without noise and sublinearity. Each bound is derived in the test from the noise
 // level and printed with the numbers it compares.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "src/analysis/point_analysis.h"
 #include "src/model/error.h"
@@ -27,9 +27,9 @@ struct Law {
   double alpha_nyc = 150.0, alpha_pfd = 139.0;
   double cp = 0.5;                          // K_N
   double shear_pos = 3.0, shear_neg = 2.8;  // K_N
-  double shear_inplane = 0.2;   // |in-plane δε⃗ᴾ| of a shear probe / |δε3ᴾ|, along α_PFD
-  double sublinear = 0;         // plastic strain × k/(k + sublinear)
-  double noise = 0;             // standard deviation of each strain component (raw)
+  double shear_inplane = 0.2;  // |in-plane δε⃗ᴾ| of a shear probe / |δε3ᴾ|, along α_PFD
+  double sublinear = 0;        // plastic strain × k/(k + sublinear)
+  double noise = 0;            // standard deviation of each strain component (raw)
   Mat3 C() const { return C_kn * kappa; }
 
   Vec3 Plastic(const Vec3& dsig, double k) const {
@@ -69,7 +69,8 @@ ProbeData MakeRecords(const Law& law, const std::vector<double>& ks, unsigned se
       data.records.push_back(a);
     }
   };
-  for (int d = 0; d < 12; ++d) add("inplane", "a", d, Vec3(std::cos(30 * d * kRad), std::sin(30 * d * kRad), 0));
+  for (int d = 0; d < 12; ++d)
+    add("inplane", "a", d, Vec3(std::cos(30 * d * kRad), std::sin(30 * d * kRad), 0));
   for (int d = 0; d < 16; ++d) {
     const double a = 45 * (d / 2) * kRad, s = d % 2 == 0 ? 1 : -1;
     add("outofplane", "o", d, Vec3(std::cos(a), std::sin(a), s) / std::numbers::sqrt2);
@@ -99,7 +100,8 @@ std::vector<double> OneToTwelve() {
 
 TEST(FlowRule, CollinearIncrementsGiveTheirDirectionAndNoSpread) {
   std::vector<Eigen::Vector2d> v;
-  for (double m : {0.3, 1.0, 2.0, 5.0}) v.emplace_back(m * std::cos(139 * kRad), m * std::sin(139 * kRad));
+  for (double m : {0.3, 1.0, 2.0, 5.0})
+    v.emplace_back(m * std::cos(139 * kRad), m * std::sin(139 * kRad));
   const FlowRuleEstimate e = EstimateFlowRule(v);
   EXPECT_NEAR(e.alpha_pfd, 139.0, 1e-9);
   EXPECT_NEAR(e.spread, 0.0, 1e-9);
@@ -109,7 +111,8 @@ TEST(FlowRule, CollinearIncrementsGiveTheirDirectionAndNoSpread) {
 
 TEST(FlowRule, SpreadIsTheWeightedRmsDeviation) {
   // Two equal increments at ±5° about 30°: axis 30°, spread 5°.
-  std::vector<Eigen::Vector2d> v{{std::cos(25 * kRad), std::sin(25 * kRad)}, {std::cos(35 * kRad), std::sin(35 * kRad)}};
+  std::vector<Eigen::Vector2d> v{{std::cos(25 * kRad), std::sin(25 * kRad)},
+                                 {std::cos(35 * kRad), std::sin(35 * kRad)}};
   const FlowRuleEstimate e = EstimateFlowRule(v);
   EXPECT_NEAR(e.alpha_pfd, 30.0, 1e-9);
   EXPECT_NEAR(e.spread, 5.0, 1e-9);
@@ -124,8 +127,8 @@ TEST(YieldFit, ExactCosineLawIsRecoveredExactly) {
       s.push_back({a, 2.5e-4 * std::max(0.0, std::cos((a - alpha0) * kRad)), 0});
     }
     const YieldFit f = FitYieldNormal(s);
-    std::printf("  alpha0 %.4f: fitted %.10f, A %.12g, residual %.3g\n", alpha0, f.alpha_nyc, f.amplitude[0],
-                f.relative_residual);
+    std::printf("  alpha0 %.4f: fitted %.10f, A %.12g, residual %.3g\n", alpha0, f.alpha_nyc,
+                f.amplitude[0], f.relative_residual);
     EXPECT_NEAR(DegreesDifference(f.alpha_nyc, alpha0), 0.0, 1e-6);
     EXPECT_NEAR(f.amplitude[0] / 2.5e-4, 1.0, 1e-9);
     EXPECT_LT(f.relative_residual, 1e-6);
@@ -168,8 +171,8 @@ TEST(Fabric, NormalizationIsTheCoordinationNumber) {
   const State hex = testing::HexagonalLattice(8, 8, 0.5, 1e-3, p);
   const ContactFabric f = ComputeContactFabric(hex, 18);
   const Coordination z = ComputeCoordination(hex, FindRattlers(hex));
-  std::printf("  hexagonal lattice: fabric average %.12f, z_backbone %.12f, a2 %.3g\n", f.fabric.average, z.z_backbone,
-              f.fabric.a2);
+  std::printf("  hexagonal lattice: fabric average %.12f, z_backbone %.12f, a2 %.3g\n",
+              f.fabric.average, z.z_backbone, f.fabric.a2);
   EXPECT_NEAR(f.fabric.average, z.z_backbone, 1e-12);
   EXPECT_NEAR(f.fabric.average, 6.0, 1e-12);
   EXPECT_LT(f.fabric.a2, 1e-9);  // six-fold symmetry: no second harmonic
@@ -183,15 +186,19 @@ TEST(AnalyzePoint, RecoversTheExactLaw) {
   const Law law;
   const ProbeData data = MakeRecords(law, OneToTwelve());
   const PointAnalysis p = Analyze(data, law);
-  std::printf("  NYC %.9f PFD %.9f (spread %.3g) C_P %.12f shear %.12f %.12f superposition %.3g coupling %.3g\n",
-              p.yield.alpha_nyc, p.flow.alpha_pfd, p.flow.spread, p.cp.modulus, p.shear_positive.fit.modulus,
-              p.shear_negative.fit.modulus, p.superposition.stats.relative_error, p.coupling_shear.rms_deviation);
+  std::printf(
+      "  NYC %.9f PFD %.9f (spread %.3g) C_P %.12f shear %.12f %.12f superposition %.3g coupling "
+      "%.3g\n",
+      p.yield.alpha_nyc, p.flow.alpha_pfd, p.flow.spread, p.cp.modulus,
+      p.shear_positive.fit.modulus, p.shear_negative.fit.modulus,
+      p.superposition.stats.relative_error, p.coupling_shear.rms_deviation);
   EXPECT_NEAR(DegreesDifference(p.yield.alpha_nyc, law.alpha_nyc), 0, 1e-6);
   EXPECT_NEAR(DegreesDifference(p.flow.alpha_pfd, law.alpha_pfd), 0, 1e-6);
   EXPECT_LT(p.flow.spread, 1e-6);
   EXPECT_NEAR(p.cp.modulus / law.cp, 1, 1e-9);
   EXPECT_NEAR(p.cp_exponent, 1, 1e-9);
-  for (const AmplitudeResult& a : p.amplitudes) EXPECT_NEAR(a.cp.modulus / law.cp, 1, 1e-9) << "k = " << a.k;
+  for (const AmplitudeResult& a : p.amplitudes)
+    EXPECT_NEAR(a.cp.modulus / law.cp, 1, 1e-9) << "k = " << a.k;
   EXPECT_NEAR(p.shear_positive.fit.modulus / law.shear_pos, 1, 1e-9);
   EXPECT_NEAR(p.shear_negative.fit.modulus / law.shear_neg, 1, 1e-9);
   EXPECT_NEAR(p.shear_positive.inplane_ratio, law.shear_inplane, 1e-9);
@@ -239,13 +246,15 @@ TEST(AnalyzePoint, NoisyRecordsWithinDerivedBounds) {
     if (r.dsig_hat > 0) sxx += r.dsig_hat * r.dsig_hat;
   const double slope = 1 / (law.cp * law.kappa);
   const double bound_cp = 4 * law.noise / std::sqrt(sxx) / slope + 0.01;
-  std::printf("  C_P %.6f (true %.3f, bound %.4f relative, reported uncertainty %.3g)\n", p.cp.modulus, law.cp,
-              bound_cp, p.cp.modulus_uncertainty);
+  std::printf("  C_P %.6f (true %.3f, bound %.4f relative, reported uncertainty %.3g)\n",
+              p.cp.modulus, law.cp, bound_cp, p.cp.modulus_uncertainty);
   EXPECT_NEAR(p.cp.modulus / law.cp, 1, bound_cp);
   EXPECT_NEAR(p.cp.modulus, law.cp, 4 * p.cp.modulus_uncertainty + 0.01 * law.cp);
   // α_NYC: the fitted uncertainty (Gauss–Newton) must cover the error at 4σ.
-  std::printf("  alpha_NYC %.4f +- %.4f (true %.1f)\n", p.yield.alpha_nyc, p.yield.alpha_uncertainty, law.alpha_nyc);
-  EXPECT_LT(std::abs(DegreesDifference(p.yield.alpha_nyc, law.alpha_nyc)), 4 * p.yield.alpha_uncertainty + 1e-3);
+  std::printf("  alpha_NYC %.4f +- %.4f (true %.1f)\n", p.yield.alpha_nyc,
+              p.yield.alpha_uncertainty, law.alpha_nyc);
+  EXPECT_LT(std::abs(DegreesDifference(p.yield.alpha_nyc, law.alpha_nyc)),
+            4 * p.yield.alpha_uncertainty + 1e-3);
   EXPECT_LT(p.yield.alpha_uncertainty, 1.0);
   // α_PFD: to first order the principal axis of Σ v·vᵀ turns by Σ L_i·n⊥_i / Σ L_i² (n⊥ the
   // noise across the axis, σ each): σ_θ = σ/√(Σ L²) over the increments used; bound 4σ_θ.
@@ -256,15 +265,17 @@ TEST(AnalyzePoint, NoisyRecordsWithinDerivedBounds) {
       if (l > 0.05 * 12 * e1) sll += l * l;
     }
   const double bound_pfd = 4 * law.noise / std::sqrt(sll) / kRad;
-  std::printf("  alpha_PFD %.4f (true %.1f, bound %.4f), spread %.3f\n", p.flow.alpha_pfd, law.alpha_pfd, bound_pfd,
-              p.flow.spread);
+  std::printf("  alpha_PFD %.4f (true %.1f, bound %.4f), spread %.3f\n", p.flow.alpha_pfd,
+              law.alpha_pfd, bound_pfd, p.flow.spread);
   EXPECT_LT(std::abs(DegreesDifference(p.flow.alpha_pfd, law.alpha_pfd)), bound_pfd);
   // Shear moduli: same argument with x = |δσ3|.
   double s33 = 0;
   for (int k = 1; k <= 12; ++k) s33 += std::pow(k * base, 2);
-  for (const auto& [b, truth] : {std::pair{&p.shear_positive, law.shear_pos}, {&p.shear_negative, law.shear_neg}}) {
+  for (const auto& [b, truth] :
+       {std::pair{&p.shear_positive, law.shear_pos}, {&p.shear_negative, law.shear_neg}}) {
     const double bound = 4 * law.noise / std::sqrt(s33) * truth * law.kappa;
-    std::printf("  shear modulus %.4f (true %.2f, bound %.4f relative)\n", b->fit.modulus, truth, bound);
+    std::printf("  shear modulus %.4f (true %.2f, bound %.4f relative)\n", b->fit.modulus, truth,
+                bound);
     EXPECT_NEAR(b->fit.modulus / truth, 1, bound);
   }
 }
@@ -275,7 +286,8 @@ TEST(AnalyzePoint, FailedRecordsAreLeftOutAndTheCompleteAmplitudesFitted) {
   ProbeData data = MakeRecords(law, OneToTwelve());
   // Direction 5 (150°, the most plastic) fails from k = 6 on, as near failure.
   for (AnalysisRecord& a : data.records)
-    if (a.kind == ProbeKind::kInPlane && a.probe.direction == 5 && a.probe.k >= 6) a.converged = false;
+    if (a.kind == ProbeKind::kInPlane && a.probe.direction == 5 && a.probe.k >= 6)
+      a.converged = false;
   const PointAnalysis p = Analyze(data, law);
   EXPECT_EQ(p.n_failed, 7);
   EXPECT_EQ(p.n_inplane_directions, 12);
@@ -294,7 +306,8 @@ TEST(AnalyzePoint, RefusesTooFewDirections) {
   // Keep in-plane directions 0, 1, 2 only.
   std::vector<int> keep;
   for (int i = 0; i < static_cast<int>(data.records.size()); ++i)
-    if (data.records[i].kind != ProbeKind::kInPlane || data.records[i].probe.direction < 3) keep.push_back(i);
+    if (data.records[i].kind != ProbeKind::kInPlane || data.records[i].probe.direction < 3)
+      keep.push_back(i);
   PointInput in;
   in.state_id = "q";
   in.stress0 = Vec3(1, 1.4, 0);

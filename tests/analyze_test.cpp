@@ -7,10 +7,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "src/io/state_file.h"
 #include "tests/probe_fixture.h"
@@ -48,7 +47,8 @@ const Table& TheTable() {
     t.q12 = t.dir + "/q1.20.h5";
     WriteState(testing::ProbeTestState(1.2), t.q12);
     t.q12_table = t.dir + "/q1.20.csv";
-    const auto r = RunCli("probe " + t.q12 + " --set inplane --amplitudes 1:4 --quiet -o " + t.q12_table);
+    const auto r =
+        RunCli("probe " + t.q12 + " --set inplane --amplitudes 1:4 --quiet -o " + t.q12_table);
     if (r.exit_code != 0) throw std::runtime_error("probe q1.20: " + r.err);
     return t;
   }();
@@ -65,9 +65,11 @@ std::string TheCampaign() {
     std::vector<std::string> probes, sliding;
     for (const std::string set : {"inplane", "outofplane", "shear", "neutral"}) {
       const std::string out = dir + "/" + set + ".csv";
-      const auto r = RunCli("probe " + campaign + "/states/q1.40.h5 --set " + set + " --amplitudes 1:4 --quiet -o " + out);
+      const auto r = RunCli("probe " + campaign + "/states/q1.40.h5 --set " + set +
+                            " --amplitudes 1:4 --quiet -o " + out);
       if (r.exit_code != 0) throw std::runtime_error("probe " + set + ": " + r.err);
-      for (auto [table, into] : {std::pair{out, &probes}, {dir + "/" + set + ".sliding.csv", &sliding}}) {
+      for (auto [table, into] :
+           {std::pair{out, &probes}, {dir + "/" + set + ".sliding.csv", &sliding}}) {
         std::vector<std::string> l = Lines(table);
         into->insert(into->end(), l.begin() + (into->empty() ? 0 : 1), l.end());
       }
@@ -87,7 +89,8 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
   const Table& c = TheTable();
   const std::string campaign = TheCampaign();
   const std::string out = c.dir + "/analysis";
-  const auto r = RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + out);
+  const auto r =
+      RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + out);
   std::printf("%s%s", r.out.c_str(), r.err.c_str());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(Slurp(out + "/analysis.json"));
@@ -96,15 +99,18 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
   for (const auto& p : j["points"]) {
     for (const char* key : {"alpha_LD", "alpha_NYC", "alpha_PFD", "deps_max", "C_P"}) {
       ASSERT_TRUE(p.contains(key)) << key;
-      EXPECT_TRUE(p[key].contains("value") && p[key].contains("residual") && p[key].contains("n_records")) << key;
+      EXPECT_TRUE(p[key].contains("value") && p[key].contains("residual") &&
+                  p[key].contains("n_records"))
+          << key;
     }
     EXPECT_EQ(p["C_P"]["n_records"], 12 * 4);
     EXPECT_GT(p["C_P"]["value"].get<double>(), 0);
     // The flow rule: the plastic increments share one direction. "Small" spread: well below
     // the 30° between neighbouring probe directions.
-    std::printf("  %s: alpha_PFD %.2f spread %.2f, alpha_NYC %.2f, C_P %.4g\n", p["state"].get<std::string>().c_str(),
-                p["alpha_PFD"]["value"].get<double>(), p["alpha_PFD"]["spread"].get<double>(),
-                p["alpha_NYC"]["value"].get<double>(), p["C_P"]["value"].get<double>());
+    std::printf("  %s: alpha_PFD %.2f spread %.2f, alpha_NYC %.2f, C_P %.4g\n",
+                p["state"].get<std::string>().c_str(), p["alpha_PFD"]["value"].get<double>(),
+                p["alpha_PFD"]["spread"].get<double>(), p["alpha_NYC"]["value"].get<double>(),
+                p["C_P"]["value"].get<double>());
     EXPECT_LT(p["alpha_PFD"]["spread"].get<double>(), 10.0);
   }
   const auto& q14 = j["points"][1];
@@ -119,13 +125,15 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
   EXPECT_TRUE(j["warnings"].empty()) << j["warnings"].dump();
   EXPECT_TRUE(q14["fabric"].contains("sliding"));
   EXPECT_NEAR(q14["fabric"]["contact"]["average"].get<double>(),
-              2.0 * q14["fabric"]["contact"]["n_contacts"].get<double>() / q14["fabric"]["contact"]["n_disks"].get<double>(),
+              2.0 * q14["fabric"]["contact"]["n_contacts"].get<double>() /
+                  q14["fabric"]["contact"]["n_disks"].get<double>(),
               1e-12);
   bool neutral = false;
   for (const auto& f : q14["sliding_fraction"]) neutral |= f["set"] == "neutral";
   EXPECT_TRUE(neutral);
   ASSERT_EQ(j["cp_table"].size(), 2u);
-  for (const char* t : {"records.csv", "amplitudes.csv", "points.csv", "cp_table.csv", "superposition.csv", "fabric.csv"})
+  for (const char* t : {"records.csv", "amplitudes.csv", "points.csv", "cp_table.csv",
+                        "superposition.csv", "fabric.csv"})
     EXPECT_TRUE(fs::is_regular_file(out + "/" + t)) << t;
   EXPECT_EQ(Lines(out + "/records.csv").size(), 1u + 12 * 4 * 2 + 16 * 4 + 2 * 4 + 2 * 4);
   // Figures: 2–9 (figure 1 needs --curve), valid PNGs.
@@ -137,7 +145,8 @@ TEST(AnalyzeCli, CampaignAndTableEndToEnd) {
   }
   // Deterministic: a second run writes the same bytes.
   const std::string again = c.dir + "/analysis2";
-  ASSERT_EQ(RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " + again + " --no-figures")
+  ASSERT_EQ(RunCli("analyze " + campaign + " " + c.q12_table + " --state " + c.q12 + " -o " +
+                   again + " --no-figures")
                 .exit_code,
             0);
   for (const char* t : {"records.csv", "points.csv", "fabric.csv", "superposition.csv"})
@@ -151,12 +160,14 @@ TEST(AnalyzeCli, WithoutMatplotlibWritesTheDataAndSaysWhy) {
   std::ofstream(py) << "#!/bin/sh\nexec " << GRANPROBE_PLOT_PYTHON << " -S \"$@\"\n";
   fs::permissions(py, fs::perms::owner_all);
   const std::string out = c.dir + "/bare";
-  const auto r = RunCli("analyze " + c.q12_table + " --state " + c.q12 + " --python " + py + " -o " + out);
+  const auto r =
+      RunCli("analyze " + c.q12_table + " --state " + c.q12 + " --python " + py + " -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("figures skipped: "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("has no matplotlib"), std::string::npos) << r.out;
   EXPECT_TRUE(fs::is_regular_file(out + "/analysis.json"));
-  for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().extension(), ".png") << e.path();
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_NE(e.path().extension(), ".png") << e.path();
 }
 
 // One line on stderr naming the problem, exit 2, the output folder not created.
@@ -192,7 +203,8 @@ TEST(AnalyzeCli, BadInput) {
   {
     std::ofstream f(few);
     for (size_t i = 0; i < lines.size(); ++i)
-      if (i == 0 || lines[i].find(",a000,") != std::string::npos || lines[i].find(",a030,") != std::string::npos ||
+      if (i == 0 || lines[i].find(",a000,") != std::string::npos ||
+          lines[i].find(",a030,") != std::string::npos ||
           lines[i].find(",a060,") != std::string::npos)
         f << lines[i] << "\n";
   }
@@ -201,8 +213,8 @@ TEST(AnalyzeCli, BadInput) {
   fs::create_directories(c.dir + "/empty_campaign");
   std::ofstream(c.dir + "/empty_campaign/probes.csv") << lines[0] << "\n";
   ExpectBadInput(c.dir + "/empty_campaign", c.dir + "/bad4", "no campaign.json");
-  ExpectBadInput(c.q12_table + " --state " + c.q12 + " --python " + c.dir + "/nope", c.dir + "/bad5",
-                 "not an executable");
+  ExpectBadInput(c.q12_table + " --state " + c.q12 + " --python " + c.dir + "/nope",
+                 c.dir + "/bad5", "not an executable");
 }
 
 }  // namespace

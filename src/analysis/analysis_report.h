@@ -2,10 +2,9 @@
 // (DESIGN.md §9 keys per investigation point) and the CSV tables the figures are drawn from.
 // Output is deterministic: no times, no paths, keys in sorted order.
 #pragma once
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "src/analysis/point_analysis.h"
 

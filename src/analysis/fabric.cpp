@@ -9,11 +9,13 @@
 
 namespace granprobe {
 
-AngularDistribution OrientationDistribution(const std::vector<double>& angles, const std::vector<double>& weights,
-                                            double n_disks, int bins) {
+AngularDistribution OrientationDistribution(const std::vector<double>& angles,
+                                            const std::vector<double>& weights, double n_disks,
+                                            int bins) {
   Require(bins >= 2, "fabric: bins must be >= 2");
   Require(n_disks > 0, "fabric: the number of disks must be > 0");
-  Require(weights.empty() || weights.size() == angles.size(), "fabric: weights and angles differ in size");
+  Require(weights.empty() || weights.size() == angles.size(),
+          "fabric: weights and angles differ in size");
   AngularDistribution d;
   const double width = 180.0 / bins;
   d.center.resize(bins);

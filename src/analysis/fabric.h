@@ -25,8 +25,9 @@ struct AngularDistribution {
 
 // Histogram of `angles` (degrees, any range: taken mod 180) with optional weights (empty: 1),
 // normalized by n_disks (> 0), `bins` ≥ 2 equal bins.
-AngularDistribution OrientationDistribution(const std::vector<double>& angles, const std::vector<double>& weights,
-                                            double n_disks, int bins);
+AngularDistribution OrientationDistribution(const std::vector<double>& angles,
+                                            const std::vector<double>& weights, double n_disks,
+                                            int bins);
 
 // The contact fabric of a state and the number of non-rattler disks it is normalized by.
 struct ContactFabric {

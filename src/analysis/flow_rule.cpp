@@ -1,10 +1,9 @@
 #include "src/analysis/flow_rule.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Eigenvalues>
 
 #include "src/model/error.h"
 
@@ -32,7 +31,8 @@ double AxisDeviation(const Eigen::Vector2d& v, double axis_deg) {
   return d;
 }
 
-FlowRuleEstimate EstimateFlowRule(const std::vector<Eigen::Vector2d>& plastic, double min_fraction) {
+FlowRuleEstimate EstimateFlowRule(const std::vector<Eigen::Vector2d>& plastic,
+                                  double min_fraction) {
   double longest = 0;
   for (const auto& v : plastic) longest = std::max(longest, v.norm());
   Require(longest > 0, "flow rule: no non-zero plastic strain increment");
@@ -52,7 +52,8 @@ FlowRuleEstimate EstimateFlowRule(const std::vector<Eigen::Vector2d>& plastic, d
   if (axis.dot(sum) < 0) axis = -axis;
   FlowRuleEstimate e;
   e.alpha_pfd = WrapDegrees(std::atan2(axis.y(), axis.x()) * kDeg);
-  e.collinearity = eig.eigenvalues()(1) > 0 ? 1.0 - eig.eigenvalues()(0) / eig.eigenvalues()(1) : 0.0;
+  e.collinearity =
+      eig.eigenvalues()(1) > 0 ? 1.0 - eig.eigenvalues()(0) / eig.eigenvalues()(1) : 0.0;
   double w = 0, s2 = 0;
   for (const auto& v : used) {
     const double d = AxisDeviation(v, e.alpha_pfd);

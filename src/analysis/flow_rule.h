@@ -3,9 +3,8 @@
 // moment Σ v·vᵀ (so that large, well-resolved increments weigh most), oriented along their
 // resultant, with the spread of the individual directions about it.
 #pragma once
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace granprobe {
 
@@ -20,7 +19,8 @@ struct FlowRuleEstimate {
 // `plastic`: in-plane plastic strain increments (any common unit). Increments shorter than
 // min_fraction × the longest are left out (their direction is noise). Throws InputError when
 // fewer than 2 increments remain or all are zero.
-FlowRuleEstimate EstimateFlowRule(const std::vector<Eigen::Vector2d>& plastic, double min_fraction = 0.05);
+FlowRuleEstimate EstimateFlowRule(const std::vector<Eigen::Vector2d>& plastic,
+                                  double min_fraction = 0.05);
 
 // Signed deviation of the direction of v from the axis at angle `axis_deg`, as an axis (mod
 // 180°), in degrees in (−90, 90].

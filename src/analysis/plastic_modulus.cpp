@@ -7,7 +7,8 @@
 
 namespace granprobe {
 
-OriginFit FitThroughOrigin(const std::vector<double>& x, const std::vector<double>& y, double kappa) {
+OriginFit FitThroughOrigin(const std::vector<double>& x, const std::vector<double>& y,
+                           double kappa) {
   Require(x.size() == y.size(), "plastic modulus fit: sizes differ");
   Require(kappa > 0, "plastic modulus fit: kappa must be > 0");
   double sxy = 0, sxx = 0, syy = 0;

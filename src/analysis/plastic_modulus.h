@@ -10,17 +10,18 @@
 namespace granprobe {
 
 struct OriginFit {
-  double modulus = 0;        // K_N (infinite when no plastic strain: reported as 0 slope)
-  double slope = 0;          // strain per P
+  double modulus = 0;              // K_N (infinite when no plastic strain: reported as 0 slope)
+  double slope = 0;                // strain per P
   double modulus_uncertainty = 0;  // K_N, 1-σ from the residual variance of the loading records
-  double rms_residual = 0;   // raw strain, over every record given
+  double rms_residual = 0;         // raw strain, over every record given
   double relative_residual = 0;    // √(Σ r² / Σ y²)
-  int n_records = 0;         // records given
-  int n_loading = 0;         // records with x > 0 (those that determine the slope)
+  int n_records = 0;               // records given
+  int n_loading = 0;               // records with x > 0 (those that determine the slope)
 };
 
 // y ≈ s·max(x, 0). `x` stresses (P), `y` strains, κ = K_N/P > 0. Throws InputError when
 // no record has x > 0 or the sizes differ.
-OriginFit FitThroughOrigin(const std::vector<double>& x, const std::vector<double>& y, double kappa);
+OriginFit FitThroughOrigin(const std::vector<double>& x, const std::vector<double>& y,
+                           double kappa);
 
 }  // namespace granprobe

@@ -41,15 +41,17 @@ void Decompose(const ProbeData& data, const Mat3& c_p_units, PointAnalysis& pa) 
     out.deps_e = lu.solve(r.dsig);
     out.deps_p = r.deps - out.deps_e;
     scale = std::max(scale, out.deps_e.cwiseAbs().maxCoeff());
-    if (r.deps_e.allFinite()) worst = std::max(worst, (r.deps_e - out.deps_e).cwiseAbs().maxCoeff());
+    if (r.deps_e.allFinite())
+      worst = std::max(worst, (r.deps_e - out.deps_e).cwiseAbs().maxCoeff());
   }
   pa.elastic_check = scale > 0 ? worst / scale : 0;
 }
 
 void FitInPlane(const ProbeData& data, const PointAnalysisOptions& o, PointAnalysis& pa) {
   const std::vector<int> in = OfKind(data, pa, ProbeKind::kInPlane);
-  Require(!in.empty(), "state " + pa.state + ": no converged in-plane probe record; the flow rule, yield normal "
-                                             "and C_P need the inplane set");
+  Require(!in.empty(), "state " + pa.state +
+                           ": no converged in-plane probe record; the flow rule, yield normal "
+                           "and C_P need the inplane set");
   // Amplitude groups by k.
   std::map<double, std::vector<int>> by_k;
   for (int i : in) by_k[data.records[pa.records[i]].probe.k].push_back(i);
@@ -99,7 +101,8 @@ void FitInPlane(const ProbeData& data, const PointAnalysisOptions& o, PointAnaly
   g = 0;
   for (const auto& [k, list] : by_k) {
     std::vector<double> xk, yk;
-    for (int i : list) xk.push_back(pa.results[i].dsig_hat), yk.push_back(pa.results[i].deps_p.norm());
+    for (int i : list)
+      xk.push_back(pa.results[i].dsig_hat), yk.push_back(pa.results[i].deps_p.norm());
     pa.amplitudes[g++].cp = FitThroughOrigin(xk, yk, pa.kappa);
   }
   // δε_MAX(|δσ⃗|) ∝ |δσ⃗|^exponent: least squares in log–log.
@@ -110,7 +113,8 @@ void FitInPlane(const ProbeData& data, const PointAnalysisOptions& o, PointAnaly
     const double lx = std::log(pa.amplitudes[j].dsig), ly = std::log(am);
     n += 1, sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
   }
-  pa.cp_exponent = n >= 2 && n * sxx - sx * sx > 0 ? (n * sxy - sx * sy) / (n * sxx - sx * sx) : kNaN;
+  pa.cp_exponent =
+      n >= 2 && n * sxx - sx * sx > 0 ? (n * sxy - sx * sy) / (n * sxx - sx * sx) : kNaN;
   // Amplitudes at which every in-plane direction converged, from the smallest on.
   for (AmplitudeResult& r : pa.amplitudes) r.n_directions = static_cast<int>(by_k[r.k].size());
   for (const AmplitudeResult& r : pa.amplitudes) {
@@ -167,7 +171,8 @@ void Superpose(const ProbeData& data, PointAnalysis& pa) {
     return;
   }
   std::vector<double> amp, compliance;
-  for (const AmplitudeResult& a : pa.amplitudes) amp.push_back(a.dsig), compliance.push_back(a.cp.slope);
+  for (const AmplitudeResult& a : pa.amplitudes)
+    amp.push_back(a.dsig), compliance.push_back(a.cp.slope);
   const double sin_pfd = std::sin(pa.flow.alpha_pfd / kDeg);
   std::vector<double> measured, measured_plastic;
   for (int i : out) {
@@ -190,7 +195,8 @@ void Superpose(const ProbeData& data, PointAnalysis& pa) {
 }
 
 // Sliding fractions per record and the sliding fabric of every path at its largest amplitude.
-void Micromechanics(const ProbeData& data, const PointInput& in, const PointAnalysisOptions& o, PointAnalysis& pa) {
+void Micromechanics(const ProbeData& data, const PointInput& in, const PointAnalysisOptions& o,
+                    PointAnalysis& pa) {
   if (in.state == nullptr) {
     for (RecordResult& r : pa.results) r.sliding_fraction = kNaN;
     return;
@@ -210,7 +216,8 @@ void Micromechanics(const ProbeData& data, const PointInput& in, const PointAnal
     if (it == last.end() || data.records[pa.records[it->second]].probe.k < a.probe.k)
       last[a.path] = static_cast<int>(i);
   }
-  std::map<int, std::pair<std::vector<double>, std::vector<double>>> rows;  // local record → angles, weights
+  std::map<int, std::pair<std::vector<double>, std::vector<double>>>
+      rows;  // local record → angles, weights
   for (size_t s = 0; s < data.sliding.size(); ++s) {
     auto it = local.find(data.sliding_record[s]);
     if (it == local.end()) continue;
@@ -235,16 +242,18 @@ void Micromechanics(const ProbeData& data, const PointInput& in, const PointAnal
 }  // namespace
 
 void PointAnalysisOptions::Validate() const {
-  Require(min_directions >= 3, "PointAnalysisOptions::min_directions = " + std::to_string(min_directions) +
-                                   ": must be >= 3");
+  Require(min_directions >= 3, "PointAnalysisOptions::min_directions = " +
+                                   std::to_string(min_directions) + ": must be >= 3");
   Require(flow_min_fraction >= 0 && flow_min_fraction < 1,
-          "PointAnalysisOptions::flow_min_fraction = " + std::to_string(flow_min_fraction) + ": must be in [0, 1)");
-  Require(fabric_bins >= 2, "PointAnalysisOptions::fabric_bins = " + std::to_string(fabric_bins) + ": must be >= 2");
+          "PointAnalysisOptions::flow_min_fraction = " + std::to_string(flow_min_fraction) +
+              ": must be in [0, 1)");
+  Require(fabric_bins >= 2,
+          "PointAnalysisOptions::fabric_bins = " + std::to_string(fabric_bins) + ": must be >= 2");
   Require(elastic_check_tolerance > 0, "PointAnalysisOptions::elastic_check_tolerance must be > 0");
 }
 
-PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& records, const PointInput& input,
-                           const PointAnalysisOptions& options) {
+PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& records,
+                           const PointInput& input, const PointAnalysisOptions& options) {
   options.Validate();
   Require(input.kappa > 0, "state " + input.state_id + ": kappa must be > 0");
   Require(input.C.allFinite() && std::abs(input.C.determinant()) > 0,
@@ -259,7 +268,8 @@ PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& record
   pa.alpha_ld = std::atan2(input.stress0[1], input.stress0[0]) * kDeg;
   std::set<int> inplane_paths;
   for (int r : records) {
-    Require(data.records[r].probe.state == input.state_id, "AnalyzePoint: a record of another state");
+    Require(data.records[r].probe.state == input.state_id,
+            "AnalyzePoint: a record of another state");
     if (data.records[r].kind == ProbeKind::kInPlane) inplane_paths.insert(data.records[r].path);
     if (data.records[r].converged)
       pa.records.push_back(r);
@@ -271,11 +281,11 @@ PointAnalysis AnalyzePoint(const ProbeData& data, const std::vector<int>& record
     pa.warnings.push_back("state " + pa.state + ": " + std::to_string(pa.n_failed) +
                           " records not converged were left out");
   Decompose(data, input.C, pa);
-  if (pa.elastic_check > options.elastic_check_tolerance)
-  {
+  if (pa.elastic_check > options.elastic_check_tolerance) {
     std::ostringstream w;
-    w << std::setprecision(3) << "state " << pa.state << ": the table's elastic strains differ from C^-1 dsig of the state by "
-      << pa.elastic_check << " (relative); the state's moduli are used";
+    w << std::setprecision(3) << "state " << pa.state
+      << ": the table's elastic strains differ from C^-1 dsig of the state by " << pa.elastic_check
+      << " (relative); the state's moduli are used";
     pa.warnings.push_back(w.str());
   }
   FitInPlane(data, options, pa);

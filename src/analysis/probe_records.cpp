@@ -14,10 +14,14 @@ namespace granprobe {
 
 const char* ToString(ProbeKind kind) {
   switch (kind) {
-    case ProbeKind::kInPlane: return "inplane";
-    case ProbeKind::kOutOfPlane: return "outofplane";
-    case ProbeKind::kShear: return "shear";
-    case ProbeKind::kNeutral: return "neutral";
+    case ProbeKind::kInPlane:
+      return "inplane";
+    case ProbeKind::kOutOfPlane:
+      return "outofplane";
+    case ProbeKind::kShear:
+      return "shear";
+    case ProbeKind::kNeutral:
+      return "neutral";
   }
   return "?";
 }
@@ -71,7 +75,8 @@ std::vector<AnalysisRecord> ReadProbeRecords(const std::string& path, int table)
   const std::vector<std::string> header = Split(line);
   std::map<std::string, int> col;
   for (int c = 0; c < static_cast<int>(header.size()); ++c) col[header[c]] = c;
-  for (const char* required : {"state", "direction", "k", "dsig1", "dsig2", "dsig3", "deps1", "deps2", "deps3"})
+  for (const char* required :
+       {"state", "direction", "k", "dsig1", "dsig2", "dsig3", "deps1", "deps2", "deps3"})
     Require(col.count(required), path + ":1: missing column '" + required + "'");
   auto has = [&](const std::string& name) { return col.count(name) > 0; };
   const bool has_e = has("deps_e1") && has("deps_e2") && has("deps_e3");
@@ -81,9 +86,12 @@ std::vector<AnalysisRecord> ReadProbeRecords(const std::string& path, int table)
     if (line.empty() || line == "\r") continue;
     const std::vector<std::string> f = Split(line);
     const std::string where = path + ":" + std::to_string(lineno);
-    Require(f.size() == header.size(), where + ": " + std::to_string(f.size()) + " fields, the header has " +
+    Require(f.size() == header.size(), where + ": " + std::to_string(f.size()) +
+                                           " fields, the header has " +
                                            std::to_string(header.size()));
-    auto text = [&](const std::string& name) { return has(name) ? f[col.at(name)] : std::string(); };
+    auto text = [&](const std::string& name) {
+      return has(name) ? f[col.at(name)] : std::string();
+    };
     auto num = [&](const std::string& name) { return ToNumber(f[col.at(name)], where, name); };
     AnalysisRecord a;
     a.table = table;
@@ -91,7 +99,8 @@ std::vector<AnalysisRecord> ReadProbeRecords(const std::string& path, int table)
     r.state = text("state");
     Require(!r.state.empty(), where + ": empty state id");
     const double d = num("direction");
-    Require(std::isfinite(d) && d >= 0 && d == std::floor(d), where + ": column 'direction' must be an index >= 0");
+    Require(std::isfinite(d) && d >= 0 && d == std::floor(d),
+            where + ": column 'direction' must be an index >= 0");
     r.direction = static_cast<int>(d);
     r.k = num("k");
     Require(std::isfinite(r.k) && r.k > 0, where + ": column 'k' must be > 0");
@@ -108,7 +117,8 @@ std::vector<AnalysisRecord> ReadProbeRecords(const std::string& path, int table)
       r.deps_e[c] = has_e ? num("deps_e" + s) : kNaN;
       r.deps_p[c] = has_p ? num("deps_p" + s) : kNaN;
     }
-    Require(r.dsig.allFinite() && r.dsig.norm() > 0, where + ": the stress increment must be finite and non-zero");
+    Require(r.dsig.allFinite() && r.dsig.norm() > 0,
+            where + ": the stress increment must be finite and non-zero");
     a.converged = r.status == "converged" && r.deps.allFinite();
     a.set = text("set");
     a.kind = ClassifyProbe(a.set, r.label, r.dsig);
@@ -142,12 +152,13 @@ void AssignPaths(ProbeData& data) {
     data.paths[a.path].records.push_back(i);
   }
   for (ProbePath& p : data.paths) {
-    std::stable_sort(p.records.begin(), p.records.end(),
-                     [&](int x, int y) { return data.records[x].probe.k < data.records[y].probe.k; });
+    std::stable_sort(p.records.begin(), p.records.end(), [&](int x, int y) {
+      return data.records[x].probe.k < data.records[y].probe.k;
+    });
     for (size_t j = 1; j < p.records.size(); ++j)
       Require(data.records[p.records[j]].probe.k != data.records[p.records[j - 1]].probe.k,
-              "probe table " + std::to_string(p.table + 1) + ": state " + p.state + ", set " + p.set +
-                  ", direction " + std::to_string(p.direction) + ": amplitude k = " +
+              "probe table " + std::to_string(p.table + 1) + ": state " + p.state + ", set " +
+                  p.set + ", direction " + std::to_string(p.direction) + ": amplitude k = " +
                   std::to_string(data.records[p.records[j]].probe.k) + " appears twice");
   }
 }
@@ -156,14 +167,17 @@ void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>&
   // Candidate paths per (state, direction), in table order.
   std::map<std::pair<std::string, int>, std::vector<int>> candidates;
   for (int p = 0; p < static_cast<int>(data.paths.size()); ++p)
-    if (data.paths[p].table == table) candidates[{data.paths[p].state, data.paths[p].direction}].push_back(p);
+    if (data.paths[p].table == table)
+      candidates[{data.paths[p].state, data.paths[p].direction}].push_back(p);
   // Contiguous blocks of rows with one (state, direction).
   std::map<std::pair<std::string, int>, int> blocks_seen;
   int dropped = 0, mismatched = 0;
   size_t i = 0;
   while (i < rows.size()) {
     size_t j = i;
-    while (j < rows.size() && rows[j].state == rows[i].state && rows[j].direction == rows[i].direction) ++j;
+    while (j < rows.size() && rows[j].state == rows[i].state &&
+           rows[j].direction == rows[i].direction)
+      ++j;
     const std::pair<std::string, int> key{rows[i].state, rows[i].direction};
     const int block = blocks_seen[key]++;
     auto c = candidates.find(key);
@@ -215,12 +229,13 @@ void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>&
     i = j;
   }
   if (dropped > 0)
-    data.warnings.push_back(std::to_string(dropped) + " sliding rows of table " + std::to_string(table + 1) +
-                            " match no probe record and were ignored");
+    data.warnings.push_back(std::to_string(dropped) + " sliding rows of table " +
+                            std::to_string(table + 1) + " match no probe record and were ignored");
   if (mismatched > 0)
-    data.warnings.push_back(std::to_string(mismatched) + " sliding rows of table " + std::to_string(table + 1) +
-                            " could not be attached unambiguously (direction index shared by several sets, counts "
-                            "differ from n_sliding) and were ignored");
+    data.warnings.push_back(
+        std::to_string(mismatched) + " sliding rows of table " + std::to_string(table + 1) +
+        " could not be attached unambiguously (direction index shared by several sets, counts "
+        "differ from n_sliding) and were ignored");
 }
 
 }  // namespace granprobe

@@ -19,11 +19,11 @@ enum class ProbeKind { kInPlane, kOutOfPlane, kShear, kNeutral };
 const char* ToString(ProbeKind kind);
 
 struct AnalysisRecord {
-  ProbeRecord probe;     // as read; deps_e / deps_p NaN when the table lacks them
-  std::string set;       // `set` column, or the inferred kind's name
+  ProbeRecord probe;  // as read; deps_e / deps_p NaN when the table lacks them
+  std::string set;    // `set` column, or the inferred kind's name
   ProbeKind kind = ProbeKind::kInPlane;
-  int table = 0;         // index of the input table
-  int path = -1;         // index into ProbeData::paths
+  int table = 0;          // index of the input table
+  int path = -1;          // index into ProbeData::paths
   bool converged = true;  // status "converged" (or no status column) and finite strains
 };
 

@@ -8,7 +8,8 @@
 
 namespace granprobe {
 
-CouplingEstimate EstimateCoupling(const std::vector<Eigen::Vector2d>& inplane_plastic, double alpha_pfd) {
+CouplingEstimate EstimateCoupling(const std::vector<Eigen::Vector2d>& inplane_plastic,
+                                  double alpha_pfd) {
   CouplingEstimate c;
   double longest = 0;
   for (const auto& v : inplane_plastic) longest = std::max(longest, v.norm());
@@ -28,7 +29,8 @@ CouplingEstimate EstimateCoupling(const std::vector<Eigen::Vector2d>& inplane_pl
   return c;
 }
 
-double InterpolateThroughOrigin(const std::vector<double>& x, const std::vector<double>& y, double at) {
+double InterpolateThroughOrigin(const std::vector<double>& x, const std::vector<double>& y,
+                                double at) {
   Require(!x.empty() && x.size() == y.size(), "interpolation: empty or mismatched table");
   if (at <= x.front()) return x.front() > 0 ? y.front() * at / x.front() : y.front();
   const size_t n = x.size();
@@ -49,7 +51,8 @@ double InterpolateClamped(const std::vector<double>& x, const std::vector<double
 }
 
 SuperpositionStats CompareSuperposition(const std::vector<SuperpositionTerms>& predicted,
-                                        const std::vector<double>& measured, const std::vector<double>& measured_plastic) {
+                                        const std::vector<double>& measured,
+                                        const std::vector<double>& measured_plastic) {
   Require(predicted.size() == measured.size() && measured.size() == measured_plastic.size(),
           "superposition: sizes differ");
   SuperpositionStats s;

@@ -58,9 +58,11 @@ YieldFit FitYieldNormal(const std::vector<YieldSample>& samples) {
     std::set<long> angles;
     for (const auto& x : samples)
       if (x.group == g) angles.insert(std::lround(WrapDegrees(x.alpha) * 1e6));
-    Require(angles.size() >= 3, "yield fit: amplitude group " + std::to_string(g) + " has " +
-                                    std::to_string(angles.size()) +
-                                    " distinct directions; the fit of A*max(0, cos(alpha - alpha_NYC)) needs at least 3");
+    Require(
+        angles.size() >= 3,
+        "yield fit: amplitude group " + std::to_string(g) + " has " +
+            std::to_string(angles.size()) +
+            " distinct directions; the fit of A*max(0, cos(alpha - alpha_NYC)) needs at least 3");
   }
   // Scan, then golden section on the best bracket.
   const double step = 0.25;
@@ -88,14 +90,17 @@ YieldFit FitYieldNormal(const std::vector<YieldSample>& samples) {
   fit.alpha_nyc = WrapDegrees(alpha0);
   const Sums t = Accumulate(samples, groups, alpha0);
   fit.amplitude.resize(groups);
-  for (int g = 0; g < groups; ++g) fit.amplitude[g] = t.cc[g] > 0 ? std::max(0.0, t.yc[g] / t.cc[g]) : 0.0;
+  for (int g = 0; g < groups; ++g)
+    fit.amplitude[g] = t.cc[g] > 0 ? std::max(0.0, t.yc[g] / t.cc[g]) : 0.0;
   const int n = static_cast<int>(samples.size());
   fit.n_records = n;
   fit.rms_residual = std::sqrt(s_min / n);
   fit.relative_residual = t.yy > 0 ? std::sqrt(s_min / t.yy) : 0.0;
   // σ_α² = 2σ²/S'' (Gauss–Newton), σ² = S/(n − parameters), S'' by central differences (degrees).
   const double h = 0.05;
-  const double curvature = (Residual(samples, groups, alpha0 + h) - 2 * s_min + Residual(samples, groups, alpha0 - h)) / (h * h);
+  const double curvature =
+      (Residual(samples, groups, alpha0 + h) - 2 * s_min + Residual(samples, groups, alpha0 - h)) /
+      (h * h);
   const int dof = n - groups - 1;
   if (dof > 0 && curvature > 0) fit.alpha_uncertainty = std::sqrt(2.0 * (s_min / dof) / curvature);
   return fit;

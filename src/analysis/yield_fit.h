@@ -18,11 +18,11 @@ struct YieldSample {
 };
 
 struct YieldFit {
-  double alpha_nyc = 0;        // degrees in [0, 360)
-  double alpha_uncertainty = 0;  // degrees: 1-σ from the curvature of S and the residual variance
+  double alpha_nyc = 0;           // degrees in [0, 360)
+  double alpha_uncertainty = 0;   // degrees: 1-σ from the curvature of S and the residual variance
   std::vector<double> amplitude;  // A per group (index = group), the unit of `magnitude`
-  double rms_residual = 0;     // √(S/n), unit of `magnitude`
-  double relative_residual = 0;  // √(S / Σ y²)
+  double rms_residual = 0;        // √(S/n), unit of `magnitude`
+  double relative_residual = 0;   // √(S / Σ y²)
   int n_records = 0;
 };
 

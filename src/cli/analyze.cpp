@@ -54,8 +54,8 @@ struct AnalyzeArgs {
 };
 
 struct Inputs {
-  std::vector<std::string> tables;    // probe tables, in order
-  std::vector<std::string> sliding;   // companion sliding table per probe table ("" if none)
+  std::vector<std::string> tables;   // probe tables, in order
+  std::vector<std::string> sliding;  // companion sliding table per probe table ("" if none)
   std::map<std::string, std::string> states;  // id → file
 };
 
@@ -68,7 +68,8 @@ std::string CompanionSliding(const fs::path& table) {
 }
 
 void AddCampaign(const fs::path& dir, Inputs& in) {
-  const fs::path probes = dir / "probes.csv", json = dir / "campaign.json", sliding = dir / "sliding.csv";
+  const fs::path probes = dir / "probes.csv", json = dir / "campaign.json",
+                 sliding = dir / "sliding.csv";
   Require(fs::is_regular_file(probes), "campaign folder " + dir.string() + ": no probes.csv");
   Require(fs::is_regular_file(json), "campaign folder " + dir.string() + ": no campaign.json");
   in.tables.push_back(probes.string());
@@ -83,7 +84,8 @@ void AddCampaign(const fs::path& dir, Inputs& in) {
   Require(j.is_object() && j.contains("states") && j["states"].is_array(),
           json.string() + ": no \"states\" array");
   for (const auto& s : j["states"]) {
-    Require(s.is_object() && s.contains("id") && s["id"].is_string() && s.contains("path") && s["path"].is_string(),
+    Require(s.is_object() && s.contains("id") && s["id"].is_string() && s.contains("path") &&
+                s["path"].is_string(),
             json.string() + ": every entry of \"states\" needs string \"id\" and \"path\"");
     fs::path p = s["path"].get<std::string>();
     if (p.is_relative()) p = dir / p;
@@ -116,8 +118,9 @@ void CheckCurve(const std::string& path) {
   Require(static_cast<bool>(f), "--curve " + path + ": cannot open");
   std::string header;
   std::getline(f, header);
-  Require(header.find("eps22") != std::string::npos && header.find("stress_ratio") != std::string::npos,
-          "--curve " + path + ": not a biaxial curve table (needs columns eps22 and stress_ratio)");
+  Require(
+      header.find("eps22") != std::string::npos && header.find("stress_ratio") != std::string::npos,
+      "--curve " + path + ": not a biaxial curve table (needs columns eps22 and stress_ratio)");
 }
 
 struct PointKey {
@@ -129,14 +132,16 @@ struct PointKey {
 };
 
 // Runs `python plot_all.py …`; returns "" on success or why the figures were not drawn.
-std::string DrawFigures(const AnalyzeArgs& a, const std::string& python, std::vector<std::string>& figures) {
+std::string DrawFigures(const AnalyzeArgs& a, const std::string& python,
+                        std::vector<std::string>& figures) {
   const fs::path script = fs::path(a.plots) / "plot_all.py";
   if (!fs::is_regular_file(script)) return "no plot scripts at " + script.string();
   const fs::path staging = fs::path(a.output) / ".figures.tmp";
   fs::remove_all(staging);
   fs::create_directories(staging);
   const fs::path log = staging / "plot.log";
-  std::vector<std::string> argv{python, script.string(), "--data", a.output, "--out", staging.string()};
+  std::vector<std::string> argv{python,   script.string(), "--data",
+                                a.output, "--out",         staging.string()};
   if (a.pdf) argv.push_back("--pdf");
   if (!a.curve.empty()) argv.insert(argv.end(), {"--curve", a.curve});
   std::vector<char*> cargv;
@@ -160,14 +165,16 @@ std::string DrawFigures(const AnalyzeArgs& a, const std::string& python, std::ve
       std::string line, last;
       while (std::getline(f, line))
         if (!line.empty()) last = line;
-      reason = WIFEXITED(status) && WEXITSTATUS(status) == 3 ? python + " has no matplotlib (" + last + ")"
-                                                               : "the plot scripts failed: " + last;
+      reason = WIFEXITED(status) && WEXITSTATUS(status) == 3
+                   ? python + " has no matplotlib (" + last + ")"
+                   : "the plot scripts failed: " + last;
     }
   }
   if (reason.empty()) {
     std::vector<fs::path> made;
     for (const auto& e : fs::directory_iterator(staging))
-      if (e.path().extension() == ".png" || e.path().extension() == ".pdf") made.push_back(e.path());
+      if (e.path().extension() == ".png" || e.path().extension() == ".pdf")
+        made.push_back(e.path());
     std::sort(made.begin(), made.end());
     for (const fs::path& p : made) {
       fs::rename(p, fs::path(a.output) / p.filename());
@@ -183,7 +190,8 @@ void RunAnalyze(AnalyzeArgs& a) {
   a.options.Validate();
   CheckOutputDirectory(a.output, "-o");
   const std::string python = a.python.empty() ? GRANPROBE_PLOT_PYTHON : a.python;
-  if (!a.python.empty()) Require(access(a.python.c_str(), X_OK) == 0, "--python " + a.python + ": not an executable");
+  if (!a.python.empty())
+    Require(access(a.python.c_str(), X_OK) == 0, "--python " + a.python + ": not an executable");
   if (!a.curve.empty()) CheckCurve(a.curve);
   const Inputs in = ResolveInputs(a);
   ProbeData data;
@@ -193,14 +201,16 @@ void RunAnalyze(AnalyzeArgs& a) {
   }
   AssignPaths(data);
   for (size_t t = 0; t < in.sliding.size(); ++t)
-    if (!in.sliding[t].empty()) AttachSliding(data, static_cast<int>(t), ReadSlidingTable(in.sliding[t]));
+    if (!in.sliding[t].empty())
+      AttachSliding(data, static_cast<int>(t), ReadSlidingTable(in.sliding[t]));
   // Points: (state, solver); every state must be given.
   std::map<std::pair<std::string, std::string>, std::vector<int>> groups;
   for (int i = 0; i < static_cast<int>(data.records.size()); ++i) {
     const AnalysisRecord& r = data.records[i];
-    Require(in.states.count(r.probe.state), in.tables[r.table] + ": records of state '" + r.probe.state +
-                                                "' but no state file was given for it (--state " + r.probe.state +
-                                                ".h5, or the campaign's campaign.json)");
+    Require(in.states.count(r.probe.state),
+            in.tables[r.table] + ": records of state '" + r.probe.state +
+                "' but no state file was given for it (--state " + r.probe.state +
+                ".h5, or the campaign's campaign.json)");
     groups[{r.probe.state, r.probe.solver}].push_back(i);
   }
   std::map<std::string, State> states;
@@ -214,7 +224,9 @@ void RunAnalyze(AnalyzeArgs& a) {
     moduli[id] = m.C * states.at(id).params.Kappa();
   }
   for (const auto& [id, path] : in.states)
-    if (!states.count(id)) data.warnings.push_back("state " + id + " (" + fs::path(path).filename().string() + ") has no probe record");
+    if (!states.count(id))
+      data.warnings.push_back("state " + id + " (" + fs::path(path).filename().string() +
+                              ") has no probe record");
   std::map<PointKey, PointAnalysis> sorted;
   for (const auto& [key, list] : groups) {
     const State& s = states.at(key.first);
@@ -239,7 +251,8 @@ void RunAnalyze(AnalyzeArgs& a) {
   nlohmann::json j = AnalysisJson(data, points);
   j["figures"] = figures;
   if (!skipped.empty()) j["figures_skipped"] = skipped;
-  WriteTextAtomically(fs::path(a.output) / "analysis.json", [&](std::ostream& o) { o << j.dump(2) << '\n'; });
+  WriteTextAtomically(fs::path(a.output) / "analysis.json",
+                      [&](std::ostream& o) { o << j.dump(2) << '\n'; });
   files.insert(files.begin(), "analysis.json");
 
   for (const std::string& w : data.warnings) std::cerr << "analyze: warning: " << w << "\n";
@@ -253,11 +266,13 @@ void RunAnalyze(AnalyzeArgs& a) {
   }
   std::cout << std::setprecision(4);
   for (const PointAnalysis& p : points)
-    std::cout << "analyze: " << p.state << " (" << p.solver << ", s2/s1 = " << p.stress_ratio << ", " << p.records.size()
-              << " records): alpha_LD " << p.alpha_ld << ", alpha_NYC " << p.yield.alpha_nyc << " +- "
-              << p.yield.alpha_uncertainty << ", alpha_PFD " << p.flow.alpha_pfd << " (spread " << p.flow.spread
-              << "), C_P " << p.cp.modulus << " K_N (residual " << p.cp.relative_residual << ")\n";
-  std::cout << "analyze: " << files.size() << " files, " << figures.size() << " figures -> " << a.output << "\n";
+    std::cout << "analyze: " << p.state << " (" << p.solver << ", s2/s1 = " << p.stress_ratio
+              << ", " << p.records.size() << " records): alpha_LD " << p.alpha_ld << ", alpha_NYC "
+              << p.yield.alpha_nyc << " +- " << p.yield.alpha_uncertainty << ", alpha_PFD "
+              << p.flow.alpha_pfd << " (spread " << p.flow.spread << "), C_P " << p.cp.modulus
+              << " K_N (residual " << p.cp.relative_residual << ")\n";
+  std::cout << "analyze: " << files.size() << " files, " << figures.size() << " figures -> "
+            << a.output << "\n";
   if (!skipped.empty()) std::cout << "analyze: figures skipped: " << skipped << "\n";
 }
 
@@ -265,12 +280,16 @@ void RunAnalyze(AnalyzeArgs& a) {
 
 void RegisterAnalyze(CLI::App& app) {
   auto args = std::make_shared<AnalyzeArgs>();
-  CLI::App* cmd = app.add_subcommand("analyze", "incremental-response analysis of probe tables (DESIGN.md 7)");
-  cmd->add_option("inputs", args->inputs, "campaign folders (probes.csv, sliding.csv, campaign.json) or probe tables")
+  CLI::App* cmd =
+      app.add_subcommand("analyze", "incremental-response analysis of probe tables (DESIGN.md 7)");
+  cmd->add_option("inputs", args->inputs,
+                  "campaign folders (probes.csv, sliding.csv, campaign.json) or probe tables")
       ->required();
-  cmd->add_option("--state", args->states, "state files (HDF5) the probes were run from; id = file stem");
+  cmd->add_option("--state", args->states,
+                  "state files (HDF5) the probes were run from; id = file stem");
   cmd->add_option("-o,--output", args->output, "output folder")->required();
-  cmd->add_option("--dem", args->dem, "a probe table of the explicit engine, analysed as its own points");
+  cmd->add_option("--dem", args->dem,
+                  "a probe table of the explicit engine, analysed as its own points");
   cmd->add_option("--curve", args->curve, "the biaxial curve.csv (figure 1)");
   cmd->add_option("--python", args->python, "Python with matplotlib for the figures")
       ->default_str(GRANPROBE_PLOT_PYTHON);
@@ -280,7 +299,8 @@ void RegisterAnalyze(CLI::App& app) {
   cmd->add_option("--min-directions", args->options.min_directions,
                   "in-plane directions needed at every amplitude")
       ->capture_default_str();
-  cmd->add_option("--fabric-bins", args->options.fabric_bins, "bins of the fabrics over [0, 180) degrees")
+  cmd->add_option("--fabric-bins", args->options.fabric_bins,
+                  "bins of the fabrics over [0, 180) degrees")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "machine-readable summary (the analysis.json document)");
   cmd->callback([args] { RunAnalyze(*args); });
