@@ -13,7 +13,7 @@ for i in 1 2 3; do
   rm -rf bench-analysis
   t0=$(date +%s.%N)
   "$G" analyze $tables --state states/q1.20.h5 states/q1.40.h5 states/q1.60.h5 states/q1.80.h5 \
-    --curve states/curve.csv -o bench-analysis > /dev/null
+    --curve states/curve.csv -o bench-analysis > /dev/null 2>&1
   t1=$(date +%s.%N)
   t=$(echo "$t1 - $t0" | bc)
   echo "run $i: $t s"

@@ -10,9 +10,19 @@ import math
 import os
 
 
+_TABLES = {}
+
+
 def read_table(data_dir, name):
-    """Rows of a CSV table as dicts; numeric fields converted to float (empty or nan -> nan)."""
+    """Rows of a CSV table as dicts; numeric fields converted to float (empty or nan -> nan).
+    Read once per process (the figures share the tables)."""
     path = os.path.join(data_dir, name)
+    if path not in _TABLES:
+        _TABLES[path] = _read(path)
+    return _TABLES[path]
+
+
+def _read(path):
     if not os.path.exists(path):
         return []
     rows = []

@@ -28,16 +28,37 @@ def main():
         return 3
     matplotlib.use("Agg")
     matplotlib.rcParams["svg.hashsalt"] = "granprobe"
+    import matplotlib.pyplot  # noqa: F401  (imported once, before the workers fork)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     curve = os.path.abspath(a.curve) if a.curve else ""
-    for name in FIGURES:
-        try:
-            files = importlib.import_module(name).draw(a.data, a.out, a.pdf, curve)
-        except Exception as e:  # one line for the caller
-            print("%s: %s: %s" % (name, type(e).__name__, e))
-            return 1
-        print("%s: %s" % (name, ", ".join(files) if files else "skipped (no data)"))
-    return 0
+    import common
+    for name in ("records.csv", "amplitudes.csv", "points.csv", "superposition.csv", "fabric.csv"):
+        common.read_table(a.data, name)  # parsed once, shared by the workers (fork)
+    jobs = [(name, a.data, a.out, a.pdf, curve) for name in FIGURES]
+    # Two worker processes (the figures are independent; each writes its own files).
+    import multiprocessing
+    try:
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(2) as pool:
+            results = pool.map(draw_one, jobs)
+    except (OSError, ValueError):
+        results = [draw_one(j) for j in jobs]
+    failed = False
+    for name, files, error in results:
+        if error:
+            print("%s: %s" % (name, error))
+            failed = True
+        else:
+            print("%s: %s" % (name, ", ".join(files) if files else "skipped (no data)"))
+    return 1 if failed else 0
+
+
+def draw_one(job):
+    name, data, out, pdf, curve = job
+    try:
+        return name, importlib.import_module(name).draw(data, out, pdf, curve), None
+    except Exception as e:  # one line for the caller
+        return name, None, "%s: %s" % (type(e).__name__, e)
 
 
 if __name__ == "__main__":
