@@ -321,20 +321,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
   Evaluation ev;
   SparseMatrix jac;
   if (guess.previous && static_cast<int>(guess.previous->du.size()) == reference.NumDisks()) {
-    // Predictor: the previous sub-step's increment, scaled; kept only if it beats x = 0.
-    const SubstepResult& p = *guess.previous;
-    const int pin = sys->pinned_disk();
-    const Vec2 shift = pin >= 0 ? p.du[pin] : Vec2::Zero();
-    Eigen::VectorXd y = Eigen::VectorXd::Zero(sys->num_dofs());
-    for (int i = 0; i < reference.NumDisks(); ++i) {
-      if (sys->rattler()[i]) continue;
-      const Vec2 u = guess.scale * (p.du[i] - shift);
-      for (int c = 0; c < 2; ++c)
-        if (sys->DiskDof(i, c) >= 0) y[sys->DiskDof(i, c)] = u[c];
-      if (sys->DiskDof(i, 2) >= 0) y[sys->DiskDof(i, 2)] = guess.scale * p.dtheta[i];
-    }
-    for (int a = 0; a < 3; ++a)
-      if (sys->StrainDof(a) >= 0) y[sys->StrainDof(a)] = guess.scale * p.dstrain[a];
+    const Eigen::VectorXd y = PredictedStart(*sys, guess);
     Evaluation e0, e1;
     sys->Evaluate(x, ro, &e0, nullptr);
     sys->Evaluate(y, ro, &e1, nullptr);
@@ -627,59 +614,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
     return res;
   }
 
-  // Status changes of the reference contacts, and the slips of this sub-step.
-  const auto& cs = sys->contacts();
-  std::map<Key, const Contact*> ref_contacts;
-  for (const Contact& c : reference.contacts) ref_contacts[MakeKey(c.i, c.j, c.k)] = &c;
-  int changes = 0;
-  std::set<Key> seen;
-  for (size_t k = 0; k < cs.size(); ++k) {
-    const ResidualContact& c = cs[k];
-    const ContactEvaluation& ce = ev.contacts[k];
-    const Key key = MakeKey(c.i, c.j, c.k);
-    seen.insert(key);
-    const auto it = ref_contacts.find(key);
-    if (it == ref_contacts.end()) {
-      changes += ce.active;
-    } else {
-      const bool was_active = it->second->fn > 0;
-      if (was_active != ce.active || (ce.active && it->second->sliding != ce.sliding)) ++changes;
-    }
-    if (ce.active && ce.sliding) {
-      const Vec2 b = sys->Branch(x, c);
-      const ContactGeometry g = ComputeGeometry(b, reference.radius[c.i], reference.radius[c.j]);
-      const double rho = reference.radius[c.i] * sys->Rotation(x, c.i) + reference.radius[c.j] * sys->Rotation(x, c.j) - c.rot0;
-      const double trial = c.delta0 + (b - c.branch0).dot(g.t) - rho;
-      ContactSlip s;
-      s.i = c.i;
-      s.j = c.j;
-      s.k = c.k;
-      s.normal = g.n;
-      s.slip = trial - ce.delta;
-      res.slips.push_back(s);
-    }
-  }
-  res.status_changes = changes;
-  res.du.assign(reference.NumDisks(), Vec2::Zero());
-  res.dtheta.assign(reference.NumDisks(), 0.0);
-  for (int i = 0; i < reference.NumDisks(); ++i) {
-    if (sys->rattler()[i]) continue;
-    res.du[i] = sys->Displacement(x, i);
-    res.dtheta[i] = sys->Rotation(x, i);
-  }
-  res.dstrain = sys->Strain(x);
-  res.state = sys->ApplySolution(x, ro);
-  res.rattler = builder.rattler();
-  SeparateRattlers(res.state, res.rattler);
-  for (int a = 0; a < 3; ++a) {
-    if (load.stress_controlled[a]) {
-      res.state.control.mode[a] = ControlMode::kStress;
-      res.state.control.value[a] = load.stress_target[a];
-    } else {
-      res.state.control.mode[a] = ControlMode::kStrainRate;
-      res.state.control.value[a] = 0.0;
-    }
-  }
+  FinishConvergedSubstep(*sys, x, ev, ro, builder.rattler(), &res);
   res.flips = std::move(flips);
   res.status = StepSummary::Status::kConverged;
   return res;

@@ -11,6 +11,7 @@
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "solvers/quasistatic/residual.h"
 #include "solvers/quasistatic/sparse_solver.h"
+#include "solvers/quasistatic/topology.h"
 
 namespace granprobe::quasistatic {
 
@@ -36,37 +37,6 @@ struct LinearSolvers {
   int last_krylov = 0;          // GMRES iterations of the last solve
   bool last_reused = false;     // the last solve used an older factor
   void Invalidate() { factor = Factor::kNone; }
-};
-
-struct SubstepResult {
-  StepSummary::Status status = StepSummary::Status::kFailure;
-  std::string message;
-  State state;                      // the equilibrium (converged only)
-  std::vector<bool> rattler;        // the system's rattler set at the end
-  int iterations = 0;
-  int linear_solves = 0;
-  std::vector<double> history;      // max residual / P after each evaluation
-  int status_changes = 0;           // reference contacts that changed stick/slide/open, + created
-  int removed = 0, rejoined = 0;
-  int mechanism_disks = 0;          // disks regularised as local mechanisms
-  double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
-  std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
-  // Per disk, how often it left or rejoined the system, this sub-step and the `flips` it was
-  // given (converged only): the rattler hysteresis of the next sub-step of the step.
-  std::vector<int> flips;
-  double residual = 0;              // final max residual / P
-  // The solution increment of this sub-step per disk (rattlers zero) and the strain ε⃗: the
-  // predictor of the next sub-step (SubstepGuess).
-  std::vector<Vec2> du;
-  std::vector<double> dtheta;
-  Vec3 dstrain = Vec3::Zero();
-};
-
-// A predicted start for Newton: `scale` times the increment of a previous sub-step (same
-// load direction). Used only if its max residual is below that of the affine start (x = 0).
-struct SubstepGuess {
-  const SubstepResult* previous = nullptr;
-  double scale = 1.0;
 };
 
 // Solves the step from `reference` (its rattlers `rattler`) to `load`. `flips` (optional,

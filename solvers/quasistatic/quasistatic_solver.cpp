@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "solvers/quasistatic/newton_substep.h"
+#include "solvers/quasistatic/variational_substep.h"
 #include "src/model/error.h"
 
 namespace granprobe {
@@ -84,6 +85,7 @@ struct QuasistaticSolver::Impl {
   Vec3 stress0 = Vec3::Zero();
   std::vector<std::string> warnings;
   quasistatic::LinearSolvers solvers;
+  quasistatic::VariationalSolvers variational;
   // The predictor (options.predictor): the increment of the last converged sub-step and its
   // load increment (stress targets in P, imposed strains × K_N).
   quasistatic::SubstepResult last;
@@ -108,9 +110,9 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   StepResult r;
   StepSummary& s = r.summary;
   const Vec3 sigma_in = StressVec3(start);
-  const int factorizations0 = solvers.factorizations;
-  const int krylov0 = solvers.krylov_iterations;
-  const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses();
+  const int factorizations0 = solvers.factorizations + variational.factorizations;
+  const int krylov0 = solvers.krylov_iterations + variational.krylov_iterations;
+  const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses();
   State cur = start;
   std::vector<bool> rattler = rattler0;
   double t = 0, dt = 1.0 / o.initial_substeps;
@@ -178,9 +180,13 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       MergeSlips(r.slips, done.slips);
       flips = std::move(done.flips);
     };
-    const bool watchdog_retry = o.retry_watchdog_steps > 0 && rejected_in_row >= o.retry_watchdog_after;
+    const bool watchdog_retry = o.method == SubstepMethod::kSemismooth && o.retry_watchdog_steps > 0 &&
+                                rejected_in_row >= o.retry_watchdog_after;
     inner.watchdog_steps = watchdog_retry ? std::max(o.watchdog_steps, o.retry_watchdog_steps) : o.watchdog_steps;
-    quasistatic::SubstepResult sub = quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess, &flips);
+    quasistatic::SubstepResult sub =
+        o.method == SubstepMethod::kVariational
+            ? quasistatic::SolveSubstepVariational(cur, rattler, load, inner, variational, guess)
+            : quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess, &flips);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
@@ -212,7 +218,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       // (not below 2·min_dt, so that the last tries still halve).
       const bool no_progress = sub.history.size() > 1 && sub.history.back() > 0.3 * sub.history.front();
       stuck = no_progress ? stuck + 1 : 0;
-      if (stuck == 2 && !unloaded) {
+      if (stuck == 2 && !unloaded && o.method == SubstepMethod::kSemismooth) {
         // Stuck at the start: the contacts that slid into `cur` sit exactly on their Coulomb
         // limit, where rounding picks their element of the generalized Jacobian. A small
         // unloading (10⁻² of this sub-step's increment, back along it) brings them inside the
@@ -269,9 +275,13 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     r.state = std::move(cur);
     if (rattler_out) *rattler_out = rattler;
   }
-  s.factorizations = solvers.factorizations - factorizations0;
-  s.krylov_iterations = solvers.krylov_iterations - krylov0;
-  s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() - analyses0;
+  if (o.verbosity >= 1 && o.method == SubstepMethod::kVariational)
+    std::fprintf(stderr, "  step cpu so far: evaluate %.3f, assemble %.3f, factor %.3f, krylov %.3f, relax %.3f s\n",
+                 variational.cpu_evaluate, variational.cpu_assemble, variational.cpu_factor, variational.cpu_krylov,
+                 variational.cpu_relax);
+  s.factorizations = solvers.factorizations + variational.factorizations - factorizations0;
+  s.krylov_iterations = solvers.krylov_iterations + variational.krylov_iterations - krylov0;
+  s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses() - analyses0;
   Finish(start, r, t0);
   if (s.ok() && !s.residuals.Below(o.tol)) {
     s.status = StepSummary::Status::kNoConvergence;

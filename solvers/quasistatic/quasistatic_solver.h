@@ -49,7 +49,17 @@ enum class InputPolicy {
   kRefuse,  // InputError unless its residual is below `tol`
 };
 
+// How one sub-step is solved (docs/quasistatic.md).
+enum class SubstepMethod {
+  kVariational,  // frozen-threshold incremental potential, Newton on the exact residual (default)
+  kSemismooth,   // the first generation: semismooth Newton with a line search on ½|r|²
+};
+const char* ToString(SubstepMethod method);
+// "variational" | "semismooth"; InputError naming the text otherwise.
+SubstepMethod ParseSubstepMethod(const std::string& name);
+
 struct QuasistaticOptions {
+  SubstepMethod method = SubstepMethod::kVariational;
   double tol = 1e-9;             // equilibrium: max|F| (P·d), max|Γ| (P·d²), max|σ−σ_t| (P); > 0
   int max_iterations = 40;       // Newton iterations per sub-step (> 0)
   int initial_substeps = 1;      // sub-steps a step starts with (≥ 1)
@@ -93,6 +103,36 @@ struct QuasistaticOptions {
   // Load limit: a step whose strain |ε⃗| from the input grows beyond this (absolute, e.g. a
   // sliding mechanism that carries no more load) is reported kLoadLimit. (> 0)
   double max_strain = 0.05;
+  // Variational sub-step. Curvature floor of every disk's diagonal block of the Hessian
+  // (units of K_N, K_N·R² for the rotation; > 0): the shift of zero- or negative-curvature
+  // directions (rattlers, disks whose contacts all slide).
+  double shift_floor = 1e-2;
+  // Disks whose Hessian block has a smallest eigenvalue below this (units as shift_floor;
+  // ≥ 0, 0: never) are relaxed locally after each global step (near-mechanisms).
+  double relax_floor = 1e-2;
+  // Contacts whose trial force exceeds the Coulomb limit by at most this fraction take the
+  // sticking element of the tangent (≥ 0).
+  double kink_margin = 1e-6;
+  // Newton on the exact (non-associated) residual by GMRES preconditioned by the factor of
+  // the frozen-threshold Hessian; false: the frozen-threshold direction only (fixed point).
+  bool variational_newton = true;
+  // Pairs closer than this gap (d; ≥ 0) at the start of a sub-step join it as open contacts
+  // (they close without a rebuild); others that close are found at converged iterates.
+  double contact_skin = 0.005;
+  // The line search keeps every disk's move per iteration below this (d; > 0), and the step
+  // below max_step times the direction (≥ 1).
+  double max_displacement = 0.05;
+  double max_step = 16;
+  // The Newton direction is used only if no disk moves more than this times its largest move
+  // along the frozen-threshold direction (≥ 1).
+  double newton_length_ratio = 1e4;
+  bool all_sliding_rule = false;  // (experiment)
+  bool predictor_always = true;  // (experiment)
+  // The factor of the frozen-threshold Hessian is kept (GMRES preconditioned by it) while at
+  // most max(refactor_changes_min, refactor_changes_fraction × contacts) contact elements
+  // changed since it was computed and GMRES converges with it.
+  int refactor_changes_min = 50;
+  double refactor_changes_fraction = 0.05;
   InputPolicy input_policy = InputPolicy::kPolish;
   double max_input_residual = 1e-2;  // kPolish accepts inputs up to this residual (≥ tol)
   bool keep_states = true;       // FollowStressPath: keep the state of each record

@@ -34,6 +34,20 @@ const char* ToString(LinearSolverType type) {
   return "unknown";
 }
 
+const char* ToString(SubstepMethod method) {
+  switch (method) {
+    case SubstepMethod::kVariational: return "variational";
+    case SubstepMethod::kSemismooth: return "semismooth";
+  }
+  return "unknown";
+}
+
+SubstepMethod ParseSubstepMethod(const std::string& name) {
+  if (name == "variational") return SubstepMethod::kVariational;
+  if (name == "semismooth") return SubstepMethod::kSemismooth;
+  throw InputError("unknown quasistatic method '" + name + "' (variational | semismooth)");
+}
+
 namespace {
 std::string Field(const char* name, double v, const char* constraint) {
   std::ostringstream os;
@@ -65,6 +79,15 @@ void QuasistaticOptions::Validate() const {
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));
   Require(std::isfinite(max_input_residual) && max_input_residual >= tol,
           Field("max_input_residual", max_input_residual, "must be >= tol"));
+  Require(std::isfinite(shift_floor) && shift_floor > 0, Field("shift_floor", shift_floor, "must be > 0"));
+  Require(std::isfinite(relax_floor) && relax_floor >= 0, Field("relax_floor", relax_floor, "must be >= 0"));
+  Require(std::isfinite(kink_margin) && kink_margin >= 0, Field("kink_margin", kink_margin, "must be >= 0"));
+  Require(std::isfinite(max_displacement) && max_displacement > 0,
+          Field("max_displacement", max_displacement, "must be > 0"));
+  Require(std::isfinite(contact_skin) && contact_skin >= 0, Field("contact_skin", contact_skin, "must be >= 0"));
+  Require(std::isfinite(max_step) && max_step >= 1, Field("max_step", max_step, "must be >= 1"));
+  Require(std::isfinite(newton_length_ratio) && newton_length_ratio >= 1,
+          Field("newton_length_ratio", newton_length_ratio, "must be >= 1"));
   Require(verbosity >= 0, Field("verbosity", verbosity, "must be >= 0"));
 }
 

@@ -166,17 +166,122 @@ const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
   return *pattern_;
 }
 
-void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,
-                              SparseMatrix* jacobian) const {
+void ResidualSystem::EvaluateContact(size_t ci, const DiskMotion& mi, const DiskMotion& mj, const Vec3& e,
+                                     const ResidualOptions& options, bool jacobian, ContactTerms* out) const {
   const Parameters& p = reference_.params;
   const auto& basis = Basis();
   const bool geometric = options.geometric;
   const bool stick = options.tangential == TangentialLaw::kStick;
   const bool frozen = options.thresholds != nullptr && !stick;
+  const ResidualContact& c = contacts_[ci];
+  const double ri = reference_.radius[c.i], rj = reference_.radius[c.j];
+  const Vec2 b = (Mat2::Identity() - FromVec3(e)) * c.branch_ref + mj.u - mi.u;
+  const ContactGeometry g = ComputeGeometry(b, ri, rj);
+  const bool closed = g.overlap > 0;
+  const bool stiff_side = options.stick_tangent && (*options.stick_tangent)[ci];
+  // An open contact carries nothing, except the tangential spring of frozen thresholds.
+  out->carries = closed || (frozen && (*options.thresholds)[ci] > 0);
+  if (!out->carries) {
+    if (!(stiff_side && jacobian)) return;
+    // The stiff side of the opening kink: the normal stiffness of the closed contact.
+    out->carries = true;
+    out->eval = ContactEvaluation{};
+    out->force = Vec2::Zero();
+    out->branch = b;
+    out->rows.setZero();
+    Mat29 db = Mat29::Zero();
+    db.block<2, 2>(0, 0) = -Mat2::Identity();
+    db.block<2, 2>(0, 3) = Mat2::Identity();
+    for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
+    const Mat29 df = g.n * Row9(-p.kn * g.n.transpose() * db);
+    Mat99& jl = out->block;
+    jl.setZero();
+    jl.row(0) = df.row(0);
+    jl.row(1) = df.row(1);
+    jl.row(3) = -df.row(0);
+    jl.row(4) = -df.row(1);
+    for (int a = 0; a < 3; ++a) jl.row(6 + a) = (basis[a] * b).transpose() * df;
+    if (options.symmetric) jl = (0.5 * (jl + jl.transpose())).eval();
+    return;
+  }
+  ContactEvaluation& ce = out->eval;
+  ce = ContactEvaluation{};
+  ce.active = closed;
+  const double fn = NormalForce(g.overlap, p.kn);
+  const Vec2 w = b - c.branch0;
+  const double rho = ri * mi.rotation + rj * mj.rotation - c.rot0;
+  const double delta_trial = c.delta0 + w.dot(g.t) - rho;
+  double ft;
+  bool sliding = false;
+  double sign = 0;
+  if (stick) {
+    ft = -p.kt * delta_trial;
+    ce.delta = delta_trial;
+  } else {
+    const TangentialResult tr =
+        frozen ? ReturnToLimit(delta_trial, (*options.thresholds)[ci], p.kt) : CoulombReturn(delta_trial, fn, p.kt, p.mu);
+    ft = tr.ft;
+    ce.delta = tr.delta;
+    sliding = tr.sliding;
+    sign = ft > 0 ? 1.0 : -1.0;
+    ce.slip = delta_trial - tr.delta;
+  }
+  ce.fn = fn;
+  ce.ft = ft;
+  ce.sliding = sliding;
+  const Vec2 f = fn * g.n + ft * g.t;  // force on j
+  out->force = f;
+  out->branch = b;
+  Vec9& r_local = out->rows;
+  r_local.segment<2>(0) = f;
+  r_local[2] = ri * ft;
+  r_local.segment<2>(3) = -f;
+  r_local[5] = rj * ft;
+  for (int a = 0; a < 3; ++a) r_local[6 + a] = f.dot(basis[a] * b);
+  if (!jacobian) return;
+
+  // db/dq: −I on u_i, +I on u_j, −M_a·b_ref on ε_a (the material tangent uses −M_a·b so
+  // that it is symmetric at any configuration).
+  Mat29 db = Mat29::Zero();
+  db.block<2, 2>(0, 0) = -Mat2::Identity();
+  db.block<2, 2>(0, 3) = Mat2::Identity();
+  for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
+  Row9 drho = Row9::Zero();
+  drho[2] = ri;
+  drho[5] = rj;
+  const Row9 dfn = closed ? Row9(-p.kn * g.n.transpose() * db) : Row9::Zero();
+  // d(w·t)/db = (1 − w·n/d) tᵀ, since dt/db = −n tᵀ/d.
+  const double stretch = geometric ? 1.0 - w.dot(g.n) / g.distance : 1.0;
+  const Row9 ddelta = stretch * g.t.transpose() * db - drho;
+  const bool stick_element = stick || !sliding || stiff_side;
+  // Sliding: dF_T = ±μ dF_N (Coulomb), or nothing (frozen threshold).
+  const Row9 dft = stick_element ? Row9(-p.kt * ddelta) : frozen ? Row9::Zero() : Row9(sign * p.mu * dfn);
+  Mat29 df = g.n * dfn + g.t * dft;
+  if (geometric) {
+    const Row9 dangle = g.t.transpose() * db / g.distance;  // dn = t·dangle, dt = −n·dangle
+    df += (fn * g.t - ft * g.n) * dangle;
+  }
+  Mat99& jl = out->block;
+  jl.row(0) = df.row(0);
+  jl.row(1) = df.row(1);
+  jl.row(2) = ri * dft;
+  jl.row(3) = -df.row(0);
+  jl.row(4) = -df.row(1);
+  jl.row(5) = rj * dft;
+  for (int a = 0; a < 3; ++a) {
+    jl.row(6 + a) = (basis[a] * b).transpose() * df;
+    if (geometric) jl.row(6 + a) += (basis[a] * f).transpose() * db;
+  }
+  if (options.symmetric) jl = (0.5 * (jl + jl.transpose())).eval();
+}
+
+void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,
+                              SparseMatrix* jacobian) const {
+  const bool geometric = options.geometric;
+  const bool frozen = options.thresholds != nullptr && options.tangential != TangentialLaw::kStick;
   Require(!frozen || options.thresholds->size() == contacts_.size(),
           "ResidualSystem::Evaluate: thresholds do not match the contacts");
   const Vec3 e = Strain(x);
-  const Mat2 def = Mat2::Identity() - FromVec3(e);
   Vec3 ddet;
   const double det = DetDeformation(e, &ddet);
   const double area_ref = reference_.cell.Area();
@@ -197,89 +302,22 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   std::vector<Eigen::Triplet<double>> triplets;
   if (jacobian && !fixed) triplets.reserve(contacts_.size() * 81 + 9);
 
+  ContactTerms t;
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
     const ResidualContact& c = contacts_[ci];
-    const double ri = reference_.radius[c.i], rj = reference_.radius[c.j];
-    const Vec2 b = def * c.branch_ref + Displacement(x, c.j) - Displacement(x, c.i);
-    const ContactGeometry g = ComputeGeometry(b, ri, rj);
-    const bool closed = g.overlap > 0;
-    // An open contact carries nothing, except the tangential spring of frozen thresholds.
-    if (!closed && (!frozen || (*options.thresholds)[ci] <= 0)) continue;
-    ContactEvaluation& ce = out->contacts[ci];
-    ce.active = closed;
-    out->n_active += closed;
-    const double fn = NormalForce(g.overlap, p.kn);
-    const Vec2 w = b - c.branch0;
-    const double rho = ri * Rotation(x, c.i) + rj * Rotation(x, c.j) - c.rot0;
-    const double delta_trial = c.delta0 + w.dot(g.t) - rho;
-    double ft;
-    bool sliding = false;
-    double sign = 0;
-    if (stick) {
-      ft = -p.kt * delta_trial;
-      ce.delta = delta_trial;
-    } else {
-      const TangentialResult tr =
-          frozen ? ReturnToLimit(delta_trial, (*options.thresholds)[ci], p.kt) : CoulombReturn(delta_trial, fn, p.kt, p.mu);
-      ft = tr.ft;
-      ce.delta = tr.delta;
-      sliding = tr.sliding;
-      sign = ft > 0 ? 1.0 : -1.0;
-      ce.slip = delta_trial - tr.delta;
-    }
-    ce.fn = fn;
-    ce.ft = ft;
-    ce.sliding = sliding;
-    if (sliding) ++out->n_sliding;
-    const Vec2 f = fn * g.n + ft * g.t;  // force on j
-    stress_sum += f * b.transpose();
-
+    EvaluateContact(ci, Motion(x, c.i), Motion(x, c.j), e, options, jacobian != nullptr, &t);
+    if (!t.carries) continue;
+    out->contacts[ci] = t.eval;
+    out->n_active += t.eval.active;
+    out->n_sliding += t.eval.sliding;
+    stress_sum += t.force * t.branch.transpose();
     // Local vector q = (u_i, Δθ_i, u_j, Δθ_j, ε⃗) and the matching residual rows.
     const int dofs[9] = {DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
                          DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
-    Vec9 r_local;
-    r_local.segment<2>(0) = f;
-    r_local[2] = ri * ft;
-    r_local.segment<2>(3) = -f;
-    r_local[5] = rj * ft;
-    for (int a = 0; a < 3; ++a) r_local[6 + a] = f.dot(basis[a] * b);
     for (int q = 0; q < 9; ++q)
-      if (dofs[q] >= 0) out->residual[dofs[q]] += r_local[q];
+      if (dofs[q] >= 0) out->residual[dofs[q]] += t.rows[q];
     if (!jacobian) continue;
-
-    // db/dq: −I on u_i, +I on u_j, −M_a·b_ref on ε_a (the material tangent uses −M_a·b so
-    // that it is symmetric at any configuration).
-    Mat29 db = Mat29::Zero();
-    db.block<2, 2>(0, 0) = -Mat2::Identity();
-    db.block<2, 2>(0, 3) = Mat2::Identity();
-    for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
-    Row9 drho = Row9::Zero();
-    drho[2] = ri;
-    drho[5] = rj;
-    const Row9 dfn = closed ? Row9(-p.kn * g.n.transpose() * db) : Row9::Zero();
-    // d(w·t)/db = (1 − w·n/d) tᵀ, since dt/db = −n tᵀ/d.
-    const double stretch = geometric ? 1.0 - w.dot(g.n) / g.distance : 1.0;
-    const Row9 ddelta = stretch * g.t.transpose() * db - drho;
-    const bool stick_element = stick || !sliding || (options.stick_tangent && (*options.stick_tangent)[ci]);
-    // Sliding: dF_T = ±μ dF_N (Coulomb), or nothing (frozen threshold).
-    const Row9 dft = stick_element ? Row9(-p.kt * ddelta) : frozen ? Row9::Zero() : Row9(sign * p.mu * dfn);
-    Mat29 df = g.n * dfn + g.t * dft;
-    if (geometric) {
-      const Row9 dangle = g.t.transpose() * db / g.distance;  // dn = t·dangle, dt = −n·dangle
-      df += (fn * g.t - ft * g.n) * dangle;
-    }
-    Mat99 jl;
-    jl.row(0) = df.row(0);
-    jl.row(1) = df.row(1);
-    jl.row(2) = ri * dft;
-    jl.row(3) = -df.row(0);
-    jl.row(4) = -df.row(1);
-    jl.row(5) = rj * dft;
-    for (int a = 0; a < 3; ++a) {
-      jl.row(6 + a) = (basis[a] * b).transpose() * df;
-      if (geometric) jl.row(6 + a) += (basis[a] * f).transpose() * db;
-    }
-    if (options.symmetric) jl = (0.5 * (jl + jl.transpose())).eval();
+    const Mat99& jl = t.block;
     if (fixed) {
       const int* slots = &pat->slots[81 * ci];
       for (int q = 0; q < 9; ++q)
@@ -358,7 +396,7 @@ State ResidualSystem::ApplySolution(const Eigen::VectorXd& x, const ResidualOpti
   for (const Contact& c0 : reference_.contacts) {
     if (!rattler_[c0.i] && !rattler_[c0.j]) continue;
     Contact c = c0;
-    EvaluateContact(st, c);
+    granprobe::EvaluateContact(st, c);
     if (c.fn > 0) st.contacts.push_back(c);
   }
   WrapPositions(st);

@@ -52,10 +52,11 @@ struct ResidualOptions {
   // only on the contact list and the dofs (a solver's symbolic analysis can be reused while
   // contacts open, close and slide). Assembled into a cached pattern, without sorting.
   bool fixed_pattern = false;
-  // Optional, per contact of the system (parallel to contacts()): 1 takes the sticking
-  // element of the generalized Jacobian for that contact even where it slides. The residual
-  // is unchanged. Newton uses it for disks whose contacts all slide (their tangent has no
-  // rotational stiffness).
+  // Optional, per contact of the system (parallel to contacts()): 1 takes the stiff side of
+  // the contact's kink in the generalized Jacobian — the sticking element where it slides,
+  // the normal stiffness of a closed contact where it is open (with no force). The residual
+  // is unchanged. The semismooth sub-step uses it for disks whose contacts all slide (their
+  // tangent has no rotational stiffness), the variational one for contacts on a kink.
   const std::vector<char>* stick_tangent = nullptr;
   // Optional, per contact of the system: frozen friction thresholds s_c (forces, ≥ 0) in place
   // of μF_N(x). The tangential force is then ReturnToLimit(δ_trial, s_c) (contact_law.h): it
@@ -104,6 +105,24 @@ struct ContactEvaluation {
   bool sliding = false;
 };
 
+// The motion of one disk at an iterate: displacement u relative to the affine motion
+// (length) and rotation increment (rad).
+struct DiskMotion {
+  Vec2 u = Vec2::Zero();
+  double rotation = 0;
+};
+
+// One contact's share of an evaluation: its result, and its rows of r and block of J over the
+// local vector q = (u_i, Δθ_i, u_j, Δθ_j, ε⃗) (entries of absent dofs are computed too).
+struct ContactTerms {
+  bool carries = false;  // false: an open contact that carries nothing (the rest is unset)
+  ContactEvaluation eval;
+  Vec2 force = Vec2::Zero();   // on j (P·d)
+  Vec2 branch = Vec2::Zero();  // current branch vector
+  Eigen::Matrix<double, 9, 1> rows;
+  Eigen::Matrix<double, 9, 9> block;  // only when the Jacobian is asked for
+};
+
 struct Evaluation {
   Eigen::VectorXd residual;  // r(x), see above
   Vec3 stress = Vec3::Zero();  // Love stress σ⃗ at x (P), all three components
@@ -146,6 +165,13 @@ class ResidualSystem {
   double Rotation(const Eigen::VectorXd& x, int i) const;
   // Current branch vector of a contact at x.
   Vec2 Branch(const Eigen::VectorXd& x, const ResidualContact& c) const;
+
+  // The share of contact `ci` (index in contacts()) with disk motions mi, mj of its disks and
+  // the full strain 3-vector `strain` (Strain(x)); the block only if `jacobian`. Evaluate sums
+  // these; local solves call it for the contacts of one disk.
+  void EvaluateContact(size_t ci, const DiskMotion& mi, const DiskMotion& mj, const Vec3& strain,
+                       const ResidualOptions& options, bool jacobian, ContactTerms* out) const;
+  DiskMotion Motion(const Eigen::VectorXd& x, int i) const { return {Displacement(x, i), Rotation(x, i)}; }
 
   // r(x) and optionally J(x) (num_dofs × num_dofs, compressed).
   void Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,

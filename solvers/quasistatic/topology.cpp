@@ -184,7 +184,31 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
   return added;
 }
 
-// Disks owning the given dofs.
+std::vector<int> StuckRattlers(const State& separated, const std::vector<bool>& rattler, double fmin) {
+  std::set<int> stuck;
+  for (const Contact& c : separated.contacts) {
+    if (!(c.fn > fmin)) continue;
+    if (rattler[c.i]) stuck.insert(c.i);
+    if (rattler[c.j]) stuck.insert(c.j);
+  }
+  return {stuck.begin(), stuck.end()};
+}
+
+int AddNearPairs(const ResidualSystem& sys, double skin, Builder& builder) {
+  if (!(skin > 0)) return 0;
+  std::set<Key> existing;
+  for (const ResidualContact& c : sys.contacts()) existing.insert(MakeKey(c.i, c.j, c.k));
+  const State& ref = sys.reference();
+  const auto& rattler = sys.rattler();
+  int added = 0;
+  for (const PairCandidate& p : FindPairs(ref.cell, ref.s, ref.radius, skin)) {
+    if (rattler[p.i] || rattler[p.j] || existing.count(MakeKey(p.i, p.j, p.k))) continue;
+    builder.formed().push_back(sys.MakeContact(p.i, p.j, p.k, 0.0));
+    ++added;
+  }
+  return added;
+}
+
 std::vector<int> DisksOfColumns(const ResidualSystem& sys, const std::vector<int>& columns) {
   std::vector<int> dof_disk(sys.num_dofs(), -1);
   for (int i = 0; i < sys.reference().NumDisks(); ++i)
@@ -200,6 +224,85 @@ SparseMatrix Symmetric(const SparseMatrix& j) {
   SparseMatrix s = 0.5 * (j + SparseMatrix(j.transpose()));
   s.makeCompressed();
   return s;
+}
+
+Eigen::VectorXd PredictedStart(const ResidualSystem& sys, const SubstepGuess& guess) {
+  const State& ref = sys.reference();
+  if (!guess.previous || static_cast<int>(guess.previous->du.size()) != ref.NumDisks()) return {};
+  const SubstepResult& p = *guess.previous;
+  const int pin = sys.pinned_disk();
+  const Vec2 shift = pin >= 0 ? p.du[pin] : Vec2::Zero();
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(sys.num_dofs());
+  for (int i = 0; i < ref.NumDisks(); ++i) {
+    if (sys.rattler()[i]) continue;
+    const Vec2 u = guess.scale * (p.du[i] - shift);
+    for (int c = 0; c < 2; ++c)
+      if (sys.DiskDof(i, c) >= 0) y[sys.DiskDof(i, c)] = u[c];
+    if (sys.DiskDof(i, 2) >= 0) y[sys.DiskDof(i, 2)] = guess.scale * p.dtheta[i];
+  }
+  for (int a = 0; a < 3; ++a)
+    if (sys.StrainDof(a) >= 0) y[sys.StrainDof(a)] = guess.scale * p.dstrain[a];
+  return y;
+}
+
+void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev,
+                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res) {
+  const State& ref = sys.reference();
+  const StepLoad& load = sys.load();
+  // Status changes of the reference contacts, and the slips of this sub-step.
+  const auto& cs = sys.contacts();
+  std::map<Key, const Contact*> ref_contacts;
+  for (const Contact& c : ref.contacts) ref_contacts[MakeKey(c.i, c.j, c.k)] = &c;
+  int changes = 0;
+  std::set<Key> seen;
+  for (size_t k = 0; k < cs.size(); ++k) {
+    const ResidualContact& c = cs[k];
+    const ContactEvaluation& ce = ev.contacts[k];
+    const Key key = MakeKey(c.i, c.j, c.k);
+    seen.insert(key);
+    const auto it = ref_contacts.find(key);
+    if (it == ref_contacts.end()) {
+      changes += ce.active;
+    } else {
+      const bool was_active = it->second->fn > 0;
+      if (was_active != ce.active || (ce.active && it->second->sliding != ce.sliding)) ++changes;
+    }
+    if (ce.active && ce.sliding) {
+      const Vec2 b = sys.Branch(x, c);
+      const ContactGeometry g = ComputeGeometry(b, ref.radius[c.i], ref.radius[c.j]);
+      const double rho = ref.radius[c.i] * sys.Rotation(x, c.i) + ref.radius[c.j] * sys.Rotation(x, c.j) - c.rot0;
+      const double trial = c.delta0 + (b - c.branch0).dot(g.t) - rho;
+      ContactSlip s;
+      s.i = c.i;
+      s.j = c.j;
+      s.k = c.k;
+      s.normal = g.n;
+      s.slip = trial - ce.delta;
+      res->slips.push_back(s);
+    }
+  }
+  res->status_changes = changes;
+  res->du.assign(ref.NumDisks(), Vec2::Zero());
+  res->dtheta.assign(ref.NumDisks(), 0.0);
+  for (int i = 0; i < ref.NumDisks(); ++i) {
+    if (sys.rattler()[i]) continue;
+    res->du[i] = sys.Displacement(x, i);
+    res->dtheta[i] = sys.Rotation(x, i);
+  }
+  res->dstrain = sys.Strain(x);
+  res->state = sys.ApplySolution(x, options);
+  res->rattler = rattler;
+  SeparateRattlers(res->state, res->rattler);
+  for (int a = 0; a < 3; ++a) {
+    if (load.stress_controlled[a]) {
+      res->state.control.mode[a] = ControlMode::kStress;
+      res->state.control.value[a] = load.stress_target[a];
+    } else {
+      res->state.control.mode[a] = ControlMode::kStrainRate;
+      res->state.control.value[a] = 0.0;
+    }
+  }
+  res->status = StepSummary::Status::kConverged;
 }
 
 void SeparateRattlers(State& st, const std::vector<bool>& rattler) {

@@ -7,6 +7,7 @@
 #include <tuple>
 #include <vector>
 
+#include "solvers/quasistatic/quasistatic_solver.h"
 #include "solvers/quasistatic/residual.h"
 #include "solvers/quasistatic/sparse_solver.h"
 
@@ -59,6 +60,47 @@ struct Norms {
   int worst_disk = -1;  // the disk with the largest force or moment residual
 };
 
+struct SubstepResult {
+  StepSummary::Status status = StepSummary::Status::kFailure;
+  std::string message;
+  State state;                      // the equilibrium (converged only)
+  std::vector<bool> rattler;        // the system's rattler set at the end
+  int iterations = 0;
+  int linear_solves = 0;
+  std::vector<double> history;      // max residual / P after each evaluation
+  int status_changes = 0;           // reference contacts that changed stick/slide/open, + created
+  int removed = 0, rejoined = 0;
+  int mechanism_disks = 0;          // disks regularised as local mechanisms
+  double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
+  std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
+  // Per disk, how often it left or rejoined the system, this sub-step and the `flips` it was
+  // given (converged only): the rattler hysteresis of the next sub-step of the step.
+  std::vector<int> flips;
+  double residual = 0;              // final max residual / P
+  // The solution increment of this sub-step per disk (rattlers zero) and the strain ε⃗: the
+  // predictor of the next sub-step (SubstepGuess).
+  std::vector<Vec2> du;
+  std::vector<double> dtheta;
+  Vec3 dstrain = Vec3::Zero();
+};
+
+// A predicted start for Newton: `scale` times the increment of a previous sub-step (same
+// load direction). Used only if its max residual is below that of the affine start (x = 0).
+struct SubstepGuess {
+  const SubstepResult* previous = nullptr;
+  double scale = 1.0;
+};
+
+// The start of a sub-step predicted from `guess` (its increment scaled, translated so that
+// the pinned disk sits at u = 0); empty if the guess does not fit the system.
+Eigen::VectorXd PredictedStart(const ResidualSystem& sys, const SubstepGuess& guess);
+
+// Fills a converged sub-step's result at x: the status changes of the reference contacts,
+// the slips of the contacts sliding at x, the increment (the predictor of the next
+// sub-step), the state (rattlers separated, control set to `load`), the rattler set.
+void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev,
+                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res);
+
 // The force rows (zero for the pinned disk, which has none) and the moment row of a disk.
 struct DiskRows {
   Vec2 force = Vec2::Zero();
@@ -80,6 +122,20 @@ std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorX
 // between non-rattlers (overlapping them with no position of their own that overlaps none).
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
                       std::vector<int>* rejoin, int min_contacts);
+
+// Adds the pairs of non-rattlers closer than `skin` (gap, d) in the reference that are not
+// contacts of the system yet, as open contacts with δ = 0 from the reference geometry: a
+// contact that closes during the sub-step then carries its force at once, without a rebuild
+// of the system. Its tangential displacement counts from the start of the sub-step, not from
+// the closing (the difference is bounded by its Coulomb limit, and vanishes as the sub-step
+// is refined). Returns the number added.
+int AddNearPairs(const ResidualSystem& sys, double skin, Builder& builder);
+
+// Rattlers that SeparateRattlers could not free: in `separated` (a state after
+// SeparateRattlers) they still carry a contact with a normal force above `fmin` (a pair of
+// rattlers in a cavity that became too small for both, a rattler pressed into a corner).
+// They must join the system; left out, their force would load the packing from outside it.
+std::vector<int> StuckRattlers(const State& separated, const std::vector<bool>& rattler, double fmin);
 
 // Disks owning the given dofs (ascending).
 std::vector<int> DisksOfColumns(const ResidualSystem& sys, const std::vector<int>& columns);

@@ -1,0 +1,681 @@
+#include "solvers/quasistatic/variational_substep.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include <time.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "solvers/quasistatic/krylov.h"
+#include "src/model/error.h"
+
+namespace granprobe::quasistatic {
+
+namespace {
+
+double ThreadCpu() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Adds the CPU time since construction to a counter.
+class CpuTimer {
+ public:
+  explicit CpuTimer(double* sink) : sink_(sink), t0_(ThreadCpu()) {}
+  ~CpuTimer() { *sink_ += ThreadCpu() - t0_; }
+
+ private:
+  double* sink_;
+  double t0_;
+};
+
+// The friction thresholds at an evaluation: s_c = μF_N (0 for an open contact).
+std::vector<double> Thresholds(const Evaluation& ev, double mu) {
+  std::vector<double> s(ev.contacts.size(), 0.0);
+  for (size_t k = 0; k < s.size(); ++k) s[k] = ev.contacts[k].active ? mu * ev.contacts[k].fn : 0.0;
+  return s;
+}
+
+// Contacts on their Coulomb limit up to a relative margin (the trial beyond the cone by at
+// most margin·limit): their sticking element, the stiffer side of the kink, is taken in the
+// tangent. At the start of a sub-step the contacts that slid into the reference sit exactly
+// on the limit, and rounding would otherwise decide their element.
+// Likewise an open contact whose gap is below `gap` (length): the line search puts a disk
+// that comes to rest against a neighbour with no force exactly there, and the closed side
+// keeps the next step from pushing it into that neighbour.
+std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev, double margin,
+                           double gap, bool all_sliding_rule, int* count) {
+  std::vector<char> mask(ev.contacts.size(), 0);
+  *count = 0;
+  const State& ref = sys.reference();
+  for (size_t k = 0; k < mask.size(); ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    if (ce.active) {
+      if (ce.sliding && std::abs(ce.slip) <= margin * std::abs(ce.delta)) mask[k] = 1, ++*count;
+      continue;
+    }
+    const ResidualContact& c = sys.contacts()[k];
+    if (ref.radius[c.i] + ref.radius[c.j] - sys.Branch(x, c).norm() > -gap) mask[k] = 1, ++*count;
+  }
+  // A disk whose active contacts all slide has no first-order moment balance: its rotation
+  // does not enter the tangent (a zero column), and its moment can only change through the
+  // normal forces, so the linearized problem has no solution unless one of its contacts
+  // sticks — at the equilibrium it sits on its kink (RelaxDisk puts it there). That
+  // contact, the one closest to sticking (smallest slip relative to its elastic δ), takes the
+  // sticking element.
+  if (!all_sliding_rule) return mask;
+  const int n = ref.NumDisks();
+  std::vector<int> closest(n, -1);
+  std::vector<char> has_stiff(n, 0);
+  for (size_t k = 0; k < mask.size(); ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    if (!ce.active) continue;
+    const ResidualContact& c = sys.contacts()[k];
+    for (int d : {c.i, c.j}) {
+      if (!ce.sliding || mask[k]) {
+        has_stiff[d] = 1;
+        continue;
+      }
+      const double rel = std::abs(ce.slip) / std::max(std::abs(ce.delta), 1e-300);
+      if (closest[d] < 0) {
+        closest[d] = static_cast<int>(k);
+      } else {
+        const ContactEvaluation& cb = ev.contacts[closest[d]];
+        if (rel < std::abs(cb.slip) / std::max(std::abs(cb.delta), 1e-300)) closest[d] = static_cast<int>(k);
+      }
+    }
+  }
+  for (int d = 0; d < n; ++d)
+    if (!has_stiff[d] && closest[d] >= 0 && !mask[closest[d]] && !sys.rattler()[d]) mask[closest[d]] = 1, ++*count;
+  return mask;
+}
+
+// The shift Λ of the Hessian: every disk's diagonal block of `h` (2×2 or 3×3, scaled by K_N
+// and K_N·R²) gets its eigenvalues below `floor` (units of K_N) raised to it, along their
+// eigenvectors only (a disk whose rotation is free keeps its translational stiffness).
+// `weak` receives the disks with a mode of curvature below `weak_floor` that carries a
+// residual above `force` (a mode with none, e.g. every rotation when μ = 0, is harmless).
+struct Shift {
+  std::vector<Eigen::Triplet<double>> entries;  // (dof, dof, value), symmetric
+  int disks = 0;
+};
+Shift DiskShifts(const ResidualSystem& sys, const SparseMatrix& h, const Eigen::VectorXd& r, double floor,
+                 double weak_floor, double force, std::vector<int>* weak) {
+  const State& ref = sys.reference();
+  const double root_kn = std::sqrt(ref.params.kn);
+  Shift shift;
+  weak->clear();
+  for (int i = 0; i < ref.NumDisks(); ++i) {
+    int dofs[3], nd = 0;
+    double scale[3];
+    for (int c = 0; c < 3; ++c)
+      if (sys.DiskDof(i, c) >= 0) {
+        dofs[nd] = sys.DiskDof(i, c);
+        scale[nd] = root_kn * (c == 2 ? ref.radius[i] : 1.0);
+        ++nd;
+      }
+    if (nd == 0) continue;
+    Eigen::Matrix3d b = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int p = 0; p < nd; ++p) {
+      g[p] = r[dofs[p]] / scale[p] * root_kn;  // a force (moments divided by R)
+      for (int q = 0; q < nd; ++q) b(p, q) = h.coeff(dofs[p], dofs[q]) / (scale[p] * scale[q]);
+    }
+    for (int p = nd; p < 3; ++p) b(p, p) = 1;  // padding
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(b, Eigen::ComputeEigenvectors);
+    Eigen::Matrix3d add = Eigen::Matrix3d::Zero();
+    bool is_weak = false;
+    for (int k = 0; k < 3; ++k) {
+      const double lambda = std::isfinite(es.eigenvalues()[k]) ? es.eigenvalues()[k] : 0.0;
+      const Eigen::Vector3d v = es.eigenvectors().col(k);
+      if (lambda < weak_floor && std::abs(v.dot(g)) > force) is_weak = true;
+      if (lambda < floor) add += (floor - lambda) * v * v.transpose();
+    }
+    if (is_weak) weak->push_back(i);
+    if (add.isZero()) continue;
+    ++shift.disks;
+    for (int p = 0; p < nd; ++p)
+      for (int q = 0; q < nd; ++q)
+        if (add(p, q) != 0) shift.entries.emplace_back(dofs[p], dofs[q], add(p, q) * scale[p] * scale[q]);
+  }
+  return shift;
+}
+
+// A disk's shift raised by `level` (units of K_N) on all its dofs (a pivot that failed).
+void RaiseShift(const ResidualSystem& sys, int i, double level, Shift* shift) {
+  const State& ref = sys.reference();
+  for (int c = 0; c < 3; ++c)
+    if (sys.DiskDof(i, c) >= 0)
+      shift->entries.emplace_back(sys.DiskDof(i, c), sys.DiskDof(i, c),
+                                  level * ref.params.kn * (c == 2 ? ref.radius[i] * ref.radius[i] : 1.0));
+}
+
+SparseMatrix AddShift(SparseMatrix m, const Shift& shift) {
+  for (const auto& t : shift.entries) m.coeffRef(t.row(), t.col()) += t.value();
+  return m;
+}
+
+// The contacts of each disk (indices in sys.contacts()).
+std::vector<std::vector<int>> ContactsOfDisks(const ResidualSystem& sys) {
+  std::vector<std::vector<int>> out(sys.reference().NumDisks());
+  const auto& cs = sys.contacts();
+  for (size_t k = 0; k < cs.size(); ++k) {
+    out[cs[k].i].push_back(static_cast<int>(k));
+    out[cs[k].j].push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
+// Local relaxation of disk i: its share of the frozen-threshold potential minimized over its
+// own motion, the neighbours and the cell held at x — Newton on its 2 or 3 dofs (the contacts
+// at a kink on their stiff side) with an exact line search on the local directional
+// derivative. A weak disk (a near-mechanism: its contacts nearly all sliding, or too few of
+// them) is what makes the global line search crawl: its predicted move is far outside the
+// range where the global model holds. Relaxed first, it sits at a kink of one of its
+// contacts, whose sticking element then gives it a stiffness. Writes the motion into x;
+// returns the number of local iterations.
+int RelaxDisk(const ResidualSystem& sys, int i, const std::vector<int>& contacts, const ResidualOptions& frozen, double kink_margin, double max_move, Eigen::VectorXd& x) {
+  const State& ref = sys.reference();
+  int dofs[3], nd = 0, comp[3];
+  for (int c = 0; c < 3; ++c)
+    if (sys.DiskDof(i, c) >= 0) dofs[nd] = sys.DiskDof(i, c), comp[nd++] = c;
+  if (nd == 0 || contacts.empty()) return 0;
+  const Vec3 e = sys.Strain(x);
+  const DiskMotion start = sys.Motion(x, i);
+  // Local gradient (and Hessian) at the disk's motion m.
+  ContactTerms t;
+  auto local = [&](const DiskMotion& m, Eigen::Vector3d* g, Eigen::Matrix3d* hess) {
+    g->setZero();
+    if (hess) hess->setZero();
+    for (int ci : contacts) {
+      const ResidualContact& c = sys.contacts()[ci];
+      const bool first = c.i == i;
+      const DiskMotion mi = first ? m : sys.Motion(x, c.i), mj = first ? sys.Motion(x, c.j) : m;
+      sys.EvaluateContact(ci, mi, mj, e, frozen, hess != nullptr, &t);
+      if (!t.carries) continue;
+      const int off = first ? 0 : 3;
+      for (int p = 0; p < nd; ++p) (*g)[p] += t.rows[off + comp[p]];
+      if (hess) {
+        const bool kink = t.eval.sliding && std::abs(t.eval.slip) <= kink_margin * std::abs(t.eval.delta);
+        if (kink) {
+          // The stiff side: the sticking element's tangential stiffness K_T·(∂δ/∂q)ᵀ(∂δ/∂q),
+          // geometric terms aside (a local Newton model; the line search uses the exact
+          // gradient). The frozen sliding element has none.
+          const double r = ref.radius[i];
+          const Vec2 tt(-t.branch.normalized().y(), t.branch.normalized().x());
+          Eigen::Vector3d dd(first ? -tt.x() : tt.x(), first ? -tt.y() : tt.y(), -r);
+          for (int p = 0; p < nd; ++p)
+            for (int q = 0; q < nd; ++q) (*hess)(p, q) += ref.params.kt * dd[comp[p]] * dd[comp[q]];
+        }
+        for (int p = 0; p < nd; ++p)
+          for (int q = 0; q < nd; ++q) (*hess)(p, q) += t.block(off + comp[p], off + comp[q]);
+      }
+    }
+  };
+  DiskMotion m = start;
+  Eigen::Vector3d g, gt;
+  Eigen::Matrix3d hess;
+  local(m, &g, nullptr);
+  const double g0 = g.head(nd).norm();
+  int it = 0;
+  for (; it < 20; ++it) {
+    if (g.head(nd).norm() <= 1e-3 * g0 || g.head(nd).norm() == 0) break;
+    local(m, &g, &hess);
+    for (int p = 0; p < nd; ++p) hess(p, p) += 1e-6 * ref.params.kn * (comp[p] == 2 ? ref.radius[i] * ref.radius[i] : 1.0);
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    d.head(nd) = hess.topLeftCorner(nd, nd).ldlt().solve(-g.head(nd));
+    double slope0 = g.head(nd).dot(d.head(nd));
+    if (!(slope0 < 0)) d.head(nd) = -g.head(nd) / ref.params.kn, slope0 = g.head(nd).dot(d.head(nd));
+    auto moved = [&](double a) {
+      DiskMotion n = m;
+      for (int p = 0; p < nd; ++p) (comp[p] == 2 ? n.rotation : n.u[comp[p]]) += a * d[p];
+      return n;
+    };
+    auto slope = [&](double a) {
+      local(moved(a), &gt, nullptr);
+      return gt.head(nd).dot(d.head(nd));
+    };
+    double dmax = 0;
+    for (int p = 0; p < nd; ++p) dmax = std::max(dmax, std::abs(d[p]) * (comp[p] == 2 ? ref.radius[i] : 1.0));
+    const double amax = dmax > 0 ? std::max(1.0, max_move / dmax) : 1.0;
+    double lo = 0, slo = slope0, hi = 1, shi = slope(1);
+    while (shi < 0 && hi < amax) lo = hi, slo = shi, hi = std::min(2 * hi, amax), shi = slope(hi);
+    double a = hi;
+    if (shi > 0) {
+      for (int k = 0; k < 30; ++k) {
+        a = (lo * shi - hi * slo) / (shi - slo);
+        if (!(a > lo && a < hi)) a = 0.5 * (lo + hi);
+        const double sa = slope(a);
+        if (std::abs(sa) <= 1e-6 * std::abs(slope0)) break;
+        if (sa < 0) lo = a, slo = sa; else hi = a, shi = sa;
+        if (hi - lo <= 1e-9 * hi) break;
+      }
+    }
+    m = moved(a);
+    local(m, &g, nullptr);
+  }
+  for (int p = 0; p < nd; ++p) x[dofs[p]] = comp[p] == 2 ? m.rotation : m.u[comp[p]];
+  return it;
+}
+
+struct LineSearchResult {
+  double step = 0;
+  int evaluations = 0;
+};
+
+// Exact line search on the directional derivative of the potential, φ'(a) = r(x + a·d)·d
+// (r with Coulomb thresholds at x + a·d): expands while φ' < 0 at a = 1, 2, 4, … (up to
+// max_step), then Illinois regula falsi on the bracket to |φ'(a)| ≤ c·|φ'(0)|. Returns the
+// step and leaves the evaluation at x + step·d in `ev`.
+LineSearchResult LineSearch(const ResidualSystem& sys, const Eigen::VectorXd& x, const Eigen::VectorXd& d,
+                            const ResidualOptions& ro, double slope0, double max_step, int max_evaluations,
+                            Evaluation* ev) {
+  LineSearchResult out;
+  const double tol = 0.1 * std::abs(slope0);
+  auto slope = [&](double a) {
+    ++out.evaluations;
+    sys.Evaluate(x + a * d, ro, ev, nullptr);
+    const double s = ev->residual.dot(d);
+    return std::isfinite(s) ? s : std::numeric_limits<double>::infinity();
+  };
+  double a_lo = 0, s_lo = slope0;
+  double a_hi = std::min(1.0, max_step), s_hi = slope(a_hi);
+  while (s_hi < -tol && a_hi < max_step && out.evaluations < max_evaluations) {
+    a_lo = a_hi, s_lo = s_hi;
+    a_hi = std::min(2 * a_hi, max_step);
+    s_hi = slope(a_hi);
+  }
+  if (s_hi <= tol) {
+    out.step = a_hi;
+    return out;  // ev holds x + a_hi·d
+  }
+  // Bracket [a_lo, a_hi] with φ'(a_lo) < 0 < φ'(a_hi).
+  double a = a_hi, s = s_hi;
+  int side = 0;
+  while (out.evaluations < max_evaluations) {
+    a = (a_lo * s_hi - a_hi * s_lo) / (s_hi - s_lo);
+    if (!(a > a_lo && a < a_hi)) a = 0.5 * (a_lo + a_hi);
+    s = slope(a);
+    if (std::abs(s) <= tol) break;
+    if (s < 0) {
+      a_lo = a, s_lo = s;
+      if (side == -1) s_hi *= 0.5;
+      side = -1;
+    } else {
+      a_hi = a, s_hi = s;
+      if (side == 1) s_lo *= 0.5;
+      side = 1;
+    }
+    if (a_hi - a_lo <= 1e-3 * a_hi) break;
+  }
+  if (s > tol && a_lo > 0) {
+    // Out of evaluations on the rising side: fall back to the last point of descent.
+    a = a_lo;
+    slope(a);
+  } else if (s > tol) {
+    a = 0;
+    slope(a);
+  }
+  out.step = a;
+  return out;
+}
+
+}  // namespace
+
+SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
+                                      const QuasistaticOptions& o, VariationalSolvers& ls, const SubstepGuess& guess) {
+  SubstepResult res;
+  const double pressure = reference.params.pressure;
+  const double mu = reference.params.mu;
+  const int min_contacts = mu > 0 ? 2 : 3;
+  ResidualOptions exact;
+  exact.geometric = o.geometric;
+  exact.fixed_pattern = true;
+
+  Builder builder(reference, load, rattler_in);
+  std::unique_ptr<ResidualSystem> sys = builder.Build();
+  if (AddNearPairs(*sys, o.contact_skin, builder) > 0) sys = builder.Build();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
+  Evaluation ev;
+  sys->Evaluate(x, exact, &ev, nullptr);
+  if (const Eigen::VectorXd y = PredictedStart(*sys, guess); y.size() == x.size()) {
+    Evaluation ey;
+    sys->Evaluate(y, exact, &ey, nullptr);
+    const double n0 = Measure(*sys, ev, pressure).max, n1 = Measure(*sys, ey, pressure).max;
+    if (o.verbosity >= 2) std::fprintf(stderr, "    predictor: max residual %.3e vs affine %.3e\n", n1, n0);
+    if (n1 < n0 || o.predictor_always) x = y, ev = std::move(ey);
+  }
+  auto rebuild = [&](const std::vector<int>& join) {
+    for (int i : join) builder.rattler()[i] = false;
+    auto next = builder.Build();
+    x = MapUnknowns(*sys, x, *next);
+    sys = std::move(next);
+    sys->Evaluate(x, exact, &ev, nullptr);
+  };
+  int structural_changes = 0;
+  bool converged = false;
+  double prev_residual = 0, prev_eta = 0.1;
+  SparseMatrix h, jac;
+  for (int it = 0; it <= o.max_iterations; ++it) {
+    const Norms nm = Measure(*sys, ev, pressure);
+    res.history.push_back(nm.max);
+    if (!std::isfinite(nm.max)) {
+      res.status = StepSummary::Status::kFailure;
+      res.message = "non-finite residual";
+      return res;
+    }
+    const double strain_norm = sys->Strain(x).norm();
+    res.max_strain = std::max(res.max_strain, strain_norm);
+    if (strain_norm > o.max_strain) {
+      res.status = StepSummary::Status::kLoadLimit;
+      res.message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
+      return res;
+    }
+    // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
+    const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
+                          nm.max >= 0.5 * res.history[res.history.size() - 3];
+    if (nm.max < o.tol || at_floor) {
+      std::vector<int> join;
+      const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
+      if (join.empty()) {
+        State separated = sys->ApplySolution(x, exact);
+        SeparateRattlers(separated, builder.rattler());
+        join = StuckRattlers(separated, builder.rattler(), 0.1 * o.tol * pressure);
+      }
+      if (!o.remove_rattlers) join.clear();
+      if ((added > 0 || !join.empty()) && structural_changes < 50) {
+        ++structural_changes;
+        res.rejoined += static_cast<int>(join.size());
+        rebuild(join);
+        if (!join.empty()) {  // the contacts the rejoined disks make
+          std::vector<int> ignored;
+          if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
+        }
+        continue;
+      }
+      converged = true;
+      break;
+    }
+    if (it == o.max_iterations) break;
+
+    // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
+    const std::vector<double> s = Thresholds(ev, mu);
+    int kinks = 0;
+    const std::vector<char> mask =
+        KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, o.all_sliding_rule, &kinks);
+    ResidualOptions frozen = exact;
+    frozen.thresholds = &s;
+    frozen.symmetric = true;
+    frozen.stick_tangent = &mask;
+    // The exact tangent takes the stiff side only where rounding decides (contacts that slid
+    // into the reference sit on their limit to the last bit): elsewhere it is the derivative,
+    // and Newton converges quadratically once the sliding set is right.
+    int exact_kinks = 0;
+    const std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, false, &exact_kinks);
+    ResidualOptions tangent = exact;
+    tangent.stick_tangent = &exact_mask;
+    Evaluation eh;
+    {
+      CpuTimer timer(&ls.cpu_assemble);
+      sys->Evaluate(x, frozen, &eh, &h);
+      sys->Evaluate(x, tangent, &eh, &jac);
+    }
+    std::vector<int> weak;
+    Shift shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &weak);
+    const int shifted = shift.disks;
+    // The element of each contact in H: a factor of the same system with few changes is kept.
+    std::vector<signed char> elements(eh.contacts.size());
+    for (size_t k = 0; k < elements.size(); ++k) {
+      const ContactEvaluation& ce = eh.contacts[k];
+      elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
+    }
+    const bool same_layout = ls.factor_valid && ls.factor_dofs == sys->num_dofs() &&
+                             ls.factor_rattlers == sys->rattler() && ls.factor_stress == sys->load().stress_controlled;
+    int element_changes = -1;  // unknown: another system
+    if (same_layout && ls.factor_system == sys.get() && ls.factor_elements.size() == elements.size()) {
+      element_changes = 0;
+      for (size_t k = 0; k < elements.size(); ++k) element_changes += elements[k] != ls.factor_elements[k];
+    }
+    const int max_changes = std::max(o.refactor_changes_min,
+                                     static_cast<int>(o.refactor_changes_fraction * static_cast<double>(elements.size())));
+    bool reuse = same_layout && !ls.force_refactor && element_changes <= max_changes;
+    // Factor H + Λ; a pivot that fails (a collective mechanism, or negative curvature beyond
+    // the floor) gets its disk's shift raised, a few times, before the tangent is called
+    // indefinite.
+    FactorInfo fi;
+    auto factorize = [&] {
+     for (int attempt = 0;; ++attempt) {
+      {
+        CpuTimer timer(&ls.cpu_factor);
+        fi = ls.cholesky.Factorize(AddShift(h, shift));
+      }
+      ++ls.factorizations;
+      if (fi.ok() || fi.status != FactorStatus::kNotPositiveDefinite || attempt == 4) break;
+      const std::vector<int> disks = DisksOfColumns(*sys, {fi.column});
+      if (o.verbosity >= 2) std::fprintf(stderr, "    factorization failed at column %d (disk %d): shift raised\n",
+                                         fi.column, disks.empty() ? -1 : disks[0]);
+      if (fi.column < 0) break;
+      const double level = o.shift_floor * std::pow(100.0, attempt + 1);
+      for (int i : disks) RaiseShift(*sys, i, level, &shift);
+      if (disks.empty()) shift.entries.emplace_back(fi.column, fi.column, level * reference.params.kn);
+     }
+     ls.factor_valid = fi.ok();
+     ls.factor_dofs = sys->num_dofs();
+     ls.factor_rattlers = sys->rattler();
+     ls.factor_stress = sys->load().stress_controlled;
+     ls.factor_system = sys.get();
+     ls.factor_elements = elements;
+     ls.force_refactor = false;
+    };
+    if (reuse) {
+      ++ls.reuses;
+      fi.status = FactorStatus::kOk;
+    } else {
+      factorize();
+    }
+    if (!fi.ok()) {
+      const std::vector<int> disks = DisksOfColumns(*sys, {fi.column});
+      res.status = fi.status == FactorStatus::kNotPositiveDefinite ? StepSummary::Status::kUnstable
+                                                                   : StepSummary::Status::kFailure;
+      std::ostringstream os;
+      os << "the shifted frozen-threshold Hessian is not positive definite (" << fi.message << ")";
+      if (!disks.empty()) os << " at disk " << disks[0];
+      res.message = os.str();
+      res.iterations = it;
+      return res;
+    }
+    // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
+    // threshold direction if that is no descent direction of the potential.
+    const Eigen::VectorXd rhs = -ev.residual;
+    auto precond = [&ls](const Eigen::VectorXd& v, Eigen::VectorXd* z) {
+      Eigen::MatrixXd out;
+      const bool ok = ls.cholesky.Solve(v, &out);
+      if (ok) *z = out.col(0);
+      return ok;
+    };
+    Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
+    for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
+    Eigen::VectorXd d;
+    bool gmres_ok = false;
+    int krylov = 0;
+    if (o.variational_newton) {
+      // The shift of H's weak modes is in J too: a disk whose contacts all slide has a zero
+      // rotation column in J (its moment changes only through normal forces), and its
+      // rotation is then arbitrary to first order; the shift keeps it at the size of the
+      // frozen-threshold step instead of letting GMRES make it large.
+      const SparseMatrix js = AddShift(jac, shift);
+      // Inexact Newton (Eisenstat–Walker, choice 2): η = 0.9·(|r_k|/|r_k−1|)², safeguarded,
+      // in [0.1·tol/|r|, 0.1] — no more accuracy than the last step to tol needs.
+      double eta = 0.1;
+      if (prev_residual > 0) {
+        eta = 0.9 * std::pow(nm.max / prev_residual, 2);
+        if (0.9 * prev_eta * prev_eta > 0.1) eta = std::max(eta, 0.9 * prev_eta * prev_eta);
+        eta = std::min(eta, 0.1);
+      }
+      eta = std::max(eta, std::min(0.1, 0.1 * o.tol / nm.max));
+      prev_eta = eta;
+      {
+        CpuTimer timer(&ls.cpu_krylov);
+        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
+      }
+      ls.krylov_iterations += krylov;
+      if (!gmres_ok && reuse) {
+        // The kept factor no longer preconditions well: refactor and solve again.
+        reuse = false;
+        factorize();
+        if (!fi.ok()) {
+          res.status = StepSummary::Status::kFailure;
+          res.message = "refactorization failed: " + fi.message;
+          return res;
+        }
+        CpuTimer timer(&ls.cpu_krylov);
+        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
+        ls.krylov_iterations += krylov;
+      }
+      if (!gmres_ok) ls.force_refactor = true;
+    }
+    // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
+    // definite), and the yardstick of the Newton direction, which the non-associated tangent
+    // can make arbitrarily long (it may be singular where H is not: a disk pair whose mode only
+    // the μ-coupling drives).
+    Eigen::VectorXd d_frozen;
+    {
+      Eigen::MatrixXd out;
+      if (!ls.cholesky.Solve(rhs, &out)) {
+        res.status = StepSummary::Status::kFailure;
+        res.message = "Cholesky solve failed";
+        return res;
+      }
+      d_frozen = out.col(0);
+    }
+    const int nd = sys->num_disk_dofs();
+    const double frozen_length = d_frozen.head(nd).cwiseAbs().maxCoeff();
+    // The GMRES iterate (converged or not) minimizes the linearized residual over a space
+    // that contains the frozen direction: it is used if it descends and is not too long.
+    const bool newton_ok = krylov > 0 && d.allFinite() &&
+                           d.head(nd).cwiseAbs().maxCoeff() <= o.newton_length_ratio * frozen_length;
+    bool newton = newton_ok && ev.residual.dot(d) < 0;
+    if (newton_ok && !newton) {
+      // Not a descent direction of the potential (the non-associated tangent can make
+      // r·J⁻¹r negative): the Newton step, backtracked on the merit ½|W r|² for which it is
+      // a descent direction, while it decreases that merit; otherwise the frozen direction.
+      const double merit0 = nm.merit;
+      Evaluation et;
+      for (double a = 1; a >= 0.25; a *= 0.5) {
+        {
+          CpuTimer timer(&ls.cpu_evaluate);
+          sys->Evaluate(x + a * d, exact, &et, nullptr);
+        }
+        ++ls.line_search_evaluations;
+        if (Measure(*sys, et, pressure).merit <= (1 - 2e-4 * a) * merit0) {
+          if (o.verbosity >= 2)
+            std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
+                         nm.max, eh.n_sliding, krylov, a);
+          x += a * d;
+          ev = std::move(et);
+          newton = true;
+          break;
+        }
+      }
+      if (newton) {
+        res.iterations = it + 1;
+        prev_residual = nm.max;
+        continue;
+      }
+    }
+    if (!newton && o.verbosity >= 3 && krylov > 0)
+      std::fprintf(stderr, "      newton rejected: finite %d, r.d %.3e, length ratio %.3e\n", (int)d.allFinite(),
+                   ev.residual.dot(d), d.head(nd).cwiseAbs().maxCoeff() / frozen_length);
+    if (!newton) d = d_frozen;
+    ++res.linear_solves;
+    const double slope0 = ev.residual.dot(d);
+    const Evaluation ev0 = o.verbosity >= 3 ? ev : Evaluation{};
+    const double max_step = o.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
+    LineSearchResult lsr;
+    {
+      CpuTimer timer(&ls.cpu_evaluate);
+      lsr = LineSearch(*sys, x, d, exact, slope0, std::min(o.max_step, max_step), 12, &ev);
+    }
+    ls.line_search_evaluations += lsr.evaluations;
+    if (o.verbosity >= 3 && lsr.step < 0.5) {
+      // Which disks' work changes most between a = 0 and a = 1 (what limits the step).
+      Evaluation e1;
+      sys->Evaluate(x + d, exact, &e1, nullptr);
+      std::vector<std::pair<double, int>> top;
+      for (int i = 0; i < reference.NumDisks(); ++i) {
+        double c0 = 0, c1 = 0;
+        for (int c = 0; c < 3; ++c) {
+          const int k = sys->DiskDof(i, c);
+          if (k < 0) continue;
+          c0 += ev0.residual[k] * d[k];
+          c1 += e1.residual[k] * d[k];
+        }
+        top.emplace_back(c1 - c0, i);
+      }
+      std::sort(top.begin(), top.end(), [](auto& a, auto& b) { return std::abs(a.first) > std::abs(b.first); });
+      double total = e1.residual.dot(d) - slope0;
+      std::fprintf(stderr, "      work change 0->1: total %.3e, slope0 %.3e; top disks:", total, slope0);
+      for (int q = 0; q < 4; ++q) {
+        const int i = top[q].second;
+        double du = 0;
+        for (int c = 0; c < 3; ++c) if (sys->DiskDof(i, c) >= 0) du = std::max(du, std::abs(d[sys->DiskDof(i, c)]) * (c == 2 ? reference.radius[i] : 1.0));
+        int nc = 0, nsl = 0;
+        for (size_t k = 0; k < sys->contacts().size(); ++k) {
+          const auto& cc = sys->contacts()[k];
+          if ((cc.i == i || cc.j == i) && ev0.contacts[k].active) { ++nc; nsl += ev0.contacts[k].sliding; }
+        }
+        std::fprintf(stderr, " [%d: %.2e, |d| %.2e, shift %.1e, %d/%d sliding]", i, top[q].first, du,
+                     0.0, nsl, nc);
+      }
+      std::fprintf(stderr, "\n");
+    }
+    if (o.verbosity >= 2)
+      std::fprintf(stderr,
+                   "    it %d: residual %.3e, sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
+                   it, nm.max, eh.n_sliding, kinks, shifted, newton ? "newton" : "frozen", krylov, lsr.step,
+                   lsr.evaluations);
+    res.iterations = it + 1;
+    prev_residual = nm.max;
+    if (lsr.step == 0) {
+      res.status = StepSummary::Status::kNoConvergence;
+      res.message = "line search found no descent at residual " + FormatNumber(nm.max);
+      return res;
+    }
+    x += lsr.step * d;
+    if (!weak.empty() && o.relax_floor > 0) {
+      // Weak disks relaxed locally after the global step (RelaxDisk).
+      // Thresholds at the new iterate: stale ones would move the disks away from the
+      // Coulomb equilibrium that the global step approaches.
+      const std::vector<double> s_new = Thresholds(ev, mu);
+      ResidualOptions local = exact;
+      local.thresholds = &s_new;
+      local.symmetric = true;
+      CpuTimer timer(&ls.cpu_relax);
+      const std::vector<std::vector<int>> of_disk = ContactsOfDisks(*sys);
+      int local_iterations = 0;
+      for (int i : weak) local_iterations += RelaxDisk(*sys, i, of_disk[i], local, o.kink_margin, o.max_displacement, x);
+      sys->Evaluate(x, exact, &ev, nullptr);
+      if (o.verbosity >= 2)
+        std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
+                     local_iterations, Measure(*sys, ev, pressure).max);
+    }
+  }
+  res.residual = res.history.back();
+  if (!converged) {
+    res.status = StepSummary::Status::kNoConvergence;
+    res.message = "no convergence in " + std::to_string(o.max_iterations) + " iterations (residual " +
+                  FormatNumber(res.residual) + ")";
+    return res;
+  }
+  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res);
+  res.flips.assign(reference.NumDisks(), 0);
+  return res;
+}
+
+}  // namespace granprobe::quasistatic
