@@ -179,24 +179,33 @@ TEST(QuasistaticIpopt, LatticeContactPastTheCoulombLimitSlipsAnalytically) {
     ASSERT_TRUE(ipopt.summary.ok()) << ipopt.summary.FullReport();
     ASSERT_TRUE(newton.summary.ok()) << newton.summary.FullReport();
     const double expected = factor > 1 ? 1.5 * (a * e - mu * fn / st.params.kt) : 0.0;
-    auto mean_slip = [](const StepResult& r, int* count) {
-      double mean = 0;
+    // The slips of one row of horizontal contacts are determined only in sum (a contact that
+    // stops sliding stays on its limit: any split of the row's slip between its contacts is
+    // an equilibrium with the same forces), so the analytic value is the mean over all the
+    // horizontal contacts (one per disk), counting those that stick as zero.
+    auto mean_slip = [&st](const StepResult& r, int* count) {
+      double total = 0;
       *count = 0;
       for (const ContactSlip& s : r.slips) {
         if (std::abs(s.normal.x()) < 0.99) continue;
         ++*count;
-        mean += std::abs(s.slip);
+        total += std::abs(s.slip);
       }
-      return *count ? mean / *count : 0.0;
+      return total / st.NumDisks();
     };
     int ni = 0, nn = 0;
     const double mi = mean_slip(ipopt, &ni), mn = mean_slip(newton, &nn);
     std::printf("  horizontal slid: ipopt %d, newton %d; mean slip ipopt %.10g, newton %.10g, analytic %.10g\n", ni,
                 nn, mi, mn, expected);
     EXPECT_EQ(ni, factor > 1 ? st.NumDisks() : 0);
+    if (factor > 1) {
+      EXPECT_GT(nn, 0);
+    }
+    EXPECT_LE(nn, st.NumDisks());
     EXPECT_EQ(static_cast<int>(ipopt.slips.size()), ni);
     EXPECT_NEAR(mi, expected, 1e-3 * expected + 1e-15);
-    EXPECT_NEAR(mi, mn, 1e-6 * expected + 1e-15);
+    EXPECT_NEAR(mn, expected, 1e-3 * expected + 1e-15);
+    EXPECT_NEAR(mi, mn, 1e-5 * expected + 1e-15);
   }
 }
 

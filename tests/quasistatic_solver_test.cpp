@@ -179,11 +179,14 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
 // retries must reach the equilibrium of the unconstrained solve (same bound as sub-step
 // refinement: the path is resolved differently, the friction law is path dependent). With
 // the watchdog off, the same budget exercises the unloading retry (below).
-TEST(QuasistaticPacking, RetriesReachTheSameEquilibrium) {
+TEST(QuasistaticPacking, SemismoothRetriesReachTheSameEquilibrium) {
   const State& st = testing::QsPacking();
   const Vec3 target = StressVec3(st) + Vec3(-0.04, 0.04, 0.0);
-  const StepResult ref = SolveStep(st, StressStep(target), Options());
-  QuasistaticOptions tight = Options();
+  // The remedies of the semismooth sub-step (the variational one has neither).
+  QuasistaticOptions semismooth = Options();
+  semismooth.method = SubstepMethod::kSemismooth;
+  const StepResult ref = SolveStep(st, StressStep(target), semismooth);
+  QuasistaticOptions tight = semismooth;
   tight.max_iterations = 3;
   const StepResult a = SolveStep(st, StressStep(target), tight);
   tight.retry_watchdog_steps = 0;

@@ -117,8 +117,10 @@ struct QuasistaticOptions {
   // the frozen-threshold Hessian; false: the frozen-threshold direction only (fixed point).
   bool variational_newton = true;
   // Pairs closer than this gap (d; ≥ 0) at the start of a sub-step join it as open contacts
-  // (they close without a rebuild); others that close are found at converged iterates.
-  double contact_skin = 0.005;
+  // (they close without a rebuild, their tangential spring counting from the sub-step's
+  // start); 0: every contact that closes is found at a converged iterate and its spring
+  // starts there, as in the semismooth method (the default: the two then agree to 10⁻¹²).
+  double contact_skin = 0;
   // The line search keeps every disk's move per iteration below this (d; > 0), and the step
   // below max_step times the direction (≥ 1).
   double max_displacement = 0.05;
@@ -126,8 +128,6 @@ struct QuasistaticOptions {
   // The Newton direction is used only if no disk moves more than this times its largest move
   // along the frozen-threshold direction (≥ 1).
   double newton_length_ratio = 1e4;
-  bool all_sliding_rule = false;  // (experiment)
-  bool predictor_always = true;  // (experiment)
   // The factor of the frozen-threshold Hessian is kept (GMRES preconditioned by it) while at
   // most max(refactor_changes_min, refactor_changes_fraction × contacts) contact elements
   // changed since it was computed and GMRES converges with it.

@@ -45,7 +45,7 @@ const char* ToString(SubstepMethod method) {
 SubstepMethod ParseSubstepMethod(const std::string& name) {
   if (name == "variational") return SubstepMethod::kVariational;
   if (name == "semismooth") return SubstepMethod::kSemismooth;
-  throw InputError("unknown quasistatic method '" + name + "' (variational | semismooth)");
+  throw InputError("--qs-method " + name + ": unknown quasistatic sub-step method (variational | semismooth)");
 }
 
 namespace {

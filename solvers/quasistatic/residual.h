@@ -63,7 +63,7 @@ struct ResidualOptions {
   // does not depend on F_N, and the tangential spring keeps acting on a contact that opens
   // (its threshold vanishes only when the thresholds are updated), so that r is continuous in
   // x. r is then the gradient of the incremental potential of the variational sub-step up to
-  // the non-conservative terms listed in incremental_potential.h.
+  // the non-conservative terms listed in docs/quasistatic.md (tested in variational_test).
   const std::vector<double>* thresholds = nullptr;
   // Assemble the symmetric part of each contact's Jacobian block and of the cell–cell
   // pressure term, i.e. sym(J) (with `thresholds`: the Hessian of the incremental potential).

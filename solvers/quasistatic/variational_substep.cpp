@@ -49,7 +49,7 @@ std::vector<double> Thresholds(const Evaluation& ev, double mu) {
 // that comes to rest against a neighbour with no force exactly there, and the closed side
 // keeps the next step from pushing it into that neighbour.
 std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev, double margin,
-                           double gap, bool all_sliding_rule, int* count) {
+                           double gap, int* count) {
   std::vector<char> mask(ev.contacts.size(), 0);
   *count = 0;
   const State& ref = sys.reference();
@@ -62,36 +62,6 @@ std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, 
     const ResidualContact& c = sys.contacts()[k];
     if (ref.radius[c.i] + ref.radius[c.j] - sys.Branch(x, c).norm() > -gap) mask[k] = 1, ++*count;
   }
-  // A disk whose active contacts all slide has no first-order moment balance: its rotation
-  // does not enter the tangent (a zero column), and its moment can only change through the
-  // normal forces, so the linearized problem has no solution unless one of its contacts
-  // sticks — at the equilibrium it sits on its kink (RelaxDisk puts it there). That
-  // contact, the one closest to sticking (smallest slip relative to its elastic δ), takes the
-  // sticking element.
-  if (!all_sliding_rule) return mask;
-  const int n = ref.NumDisks();
-  std::vector<int> closest(n, -1);
-  std::vector<char> has_stiff(n, 0);
-  for (size_t k = 0; k < mask.size(); ++k) {
-    const ContactEvaluation& ce = ev.contacts[k];
-    if (!ce.active) continue;
-    const ResidualContact& c = sys.contacts()[k];
-    for (int d : {c.i, c.j}) {
-      if (!ce.sliding || mask[k]) {
-        has_stiff[d] = 1;
-        continue;
-      }
-      const double rel = std::abs(ce.slip) / std::max(std::abs(ce.delta), 1e-300);
-      if (closest[d] < 0) {
-        closest[d] = static_cast<int>(k);
-      } else {
-        const ContactEvaluation& cb = ev.contacts[closest[d]];
-        if (rel < std::abs(cb.slip) / std::max(std::abs(cb.delta), 1e-300)) closest[d] = static_cast<int>(k);
-      }
-    }
-  }
-  for (int d = 0; d < n; ++d)
-    if (!has_stiff[d] && closest[d] >= 0 && !mask[closest[d]] && !sys.rattler()[d]) mask[closest[d]] = 1, ++*count;
   return mask;
 }
 
@@ -344,12 +314,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
   Evaluation ev;
   sys->Evaluate(x, exact, &ev, nullptr);
+  // The start: the previous sub-step's increment extrapolated (PredictedStart), when there is one.
   if (const Eigen::VectorXd y = PredictedStart(*sys, guess); y.size() == x.size()) {
-    Evaluation ey;
-    sys->Evaluate(y, exact, &ey, nullptr);
-    const double n0 = Measure(*sys, ev, pressure).max, n1 = Measure(*sys, ey, pressure).max;
-    if (o.verbosity >= 2) std::fprintf(stderr, "    predictor: max residual %.3e vs affine %.3e\n", n1, n0);
-    if (n1 < n0 || o.predictor_always) x = y, ev = std::move(ey);
+    x = y;
+    sys->Evaluate(x, exact, &ev, nullptr);
   }
   auto rebuild = [&](const std::vector<int>& join) {
     for (int i : join) builder.rattler()[i] = false;
@@ -408,7 +376,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     const std::vector<double> s = Thresholds(ev, mu);
     int kinks = 0;
     const std::vector<char> mask =
-        KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, o.all_sliding_rule, &kinks);
+        KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
     ResidualOptions frozen = exact;
     frozen.thresholds = &s;
     frozen.symmetric = true;
@@ -417,7 +385,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // into the reference sit on their limit to the last bit): elsewhere it is the derivative,
     // and Newton converges quadratically once the sliding set is right.
     int exact_kinks = 0;
-    const std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, false, &exact_kinks);
+    const std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, &exact_kinks);
     ResidualOptions tangent = exact;
     tangent.stick_tangent = &exact_mask;
     Evaluation eh;
@@ -595,7 +563,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     if (!newton) d = d_frozen;
     ++res.linear_solves;
     const double slope0 = ev.residual.dot(d);
-    const Evaluation ev0 = o.verbosity >= 3 ? ev : Evaluation{};
     const double max_step = o.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
     LineSearchResult lsr;
     {
@@ -603,38 +570,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       lsr = LineSearch(*sys, x, d, exact, slope0, std::min(o.max_step, max_step), 12, &ev);
     }
     ls.line_search_evaluations += lsr.evaluations;
-    if (o.verbosity >= 3 && lsr.step < 0.5) {
-      // Which disks' work changes most between a = 0 and a = 1 (what limits the step).
-      Evaluation e1;
-      sys->Evaluate(x + d, exact, &e1, nullptr);
-      std::vector<std::pair<double, int>> top;
-      for (int i = 0; i < reference.NumDisks(); ++i) {
-        double c0 = 0, c1 = 0;
-        for (int c = 0; c < 3; ++c) {
-          const int k = sys->DiskDof(i, c);
-          if (k < 0) continue;
-          c0 += ev0.residual[k] * d[k];
-          c1 += e1.residual[k] * d[k];
-        }
-        top.emplace_back(c1 - c0, i);
-      }
-      std::sort(top.begin(), top.end(), [](auto& a, auto& b) { return std::abs(a.first) > std::abs(b.first); });
-      double total = e1.residual.dot(d) - slope0;
-      std::fprintf(stderr, "      work change 0->1: total %.3e, slope0 %.3e; top disks:", total, slope0);
-      for (int q = 0; q < 4; ++q) {
-        const int i = top[q].second;
-        double du = 0;
-        for (int c = 0; c < 3; ++c) if (sys->DiskDof(i, c) >= 0) du = std::max(du, std::abs(d[sys->DiskDof(i, c)]) * (c == 2 ? reference.radius[i] : 1.0));
-        int nc = 0, nsl = 0;
-        for (size_t k = 0; k < sys->contacts().size(); ++k) {
-          const auto& cc = sys->contacts()[k];
-          if ((cc.i == i || cc.j == i) && ev0.contacts[k].active) { ++nc; nsl += ev0.contacts[k].sliding; }
-        }
-        std::fprintf(stderr, " [%d: %.2e, |d| %.2e, shift %.1e, %d/%d sliding]", i, top[q].first, du,
-                     0.0, nsl, nc);
-      }
-      std::fprintf(stderr, "\n");
-    }
     if (o.verbosity >= 2)
       std::fprintf(stderr,
                    "    it %d: residual %.3e, sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",

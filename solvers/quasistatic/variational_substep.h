@@ -2,12 +2,12 @@
 // (DESIGN.md §5, docs/quasistatic.md "Variational sub-step").
 //
 // With the friction thresholds s_c frozen, the sub-step is the minimization of the
-// incremental potential (incremental_potential.h): C¹, piecewise quadratic, its Hessian the
+// incremental potential (docs/quasistatic.md): C¹, piecewise quadratic, its Hessian the
 // symmetric frozen-threshold tangent H. Coulomb (non-associated: s_c = μF_N(x)) couples the
 // thresholds to the normal forces. Each iteration:
 //   - thresholds at the current iterate (the return-mapped forces are the Coulomb ones there,
 //     so the potential's gradient is the exact residual r up to the terms listed in
-//     incremental_potential.h);
+//     docs/quasistatic.md, tested in tests/variational_test.cpp);
 //   - H + Λ factored by CHOLMOD (symbolic analysis reused), Λ a per-disk shift that gives
 //     every disk's block a curvature floor (rattlers, disks whose contacts all slide, the
 //     negative geometric curvature of sliding contacts: zero- or negative-curvature directions

@@ -14,6 +14,7 @@ namespace granprobe::cli {
 
 struct EngineArgs {
   std::string engine = "dem";
+  std::string qs_method = "variational";  // --engine quasistatic: the sub-step formulation
   DemSolverOptions dem;
   std::int64_t checkpoint_every = 1'000'000;  // steps (0 = never)
   std::string checkpoint;                      // path ("" = default next to the output)

@@ -27,6 +27,7 @@ struct ProbeArgs {
   std::string directions;
   std::string amplitudes = "1:12";
   std::string solver = "quasistatic";
+  std::string qs_method = "variational";
   std::string output;
   std::string sliding;
   ProbeOptions options;
@@ -48,6 +49,7 @@ void RunProbeCommand(ProbeArgs& a) {
   // Everything that can be bad input is checked before anything is computed or written.
   Require(!a.output.empty(), "-o: an output file is required");
   a.options.solver = ParseProbeSolver(a.solver);
+  a.options.quasistatic.method = ParseSubstepMethod(a.qs_method);
   a.options.amplitudes = ParseAmplitudes(a.amplitudes);
   a.options.state_id = std::filesystem::path(a.state).stem().string();
   a.options.Validate();
@@ -80,6 +82,7 @@ void RunProbeCommand(ProbeArgs& a) {
     j["sliding"] = sliding;
     j["state"] = a.options.state_id;
     j["solver"] = ToString(a.options.solver);
+    j["qs_method"] = ToString(a.options.quasistatic.method);
     j["tol"] = a.options.Tolerance();
     j["n_directions"] = s.n_directions;
     j["n_records"] = s.records.size();
@@ -129,6 +132,9 @@ void RegisterProbe(CLI::App& app) {
   cmd->add_option("--max-steps", args->options.dem.max_steps, "dem: step budget per amplitude")
       ->capture_default_str();
   // Quasistatic engine.
+  cmd->add_option("--qs-method", args->qs_method,
+                  "quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
+      ->capture_default_str();
   cmd->add_option("--max-iterations", args->options.quasistatic.max_iterations,
                   "quasistatic: Newton iterations per sub-step")
       ->capture_default_str();

@@ -1,0 +1,290 @@
+// The formulation of the variational sub-step (docs/quasistatic.md "Variational sub-step"):
+// with the friction thresholds frozen, the residual is the gradient of the incremental
+// potential Π up to the non-conservative terms named below, and the assembled symmetric
+// tangent is Π's Hessian up to their derivatives; checked by finite differences with
+// sticking, sliding, opening and forming contacts. Then the two sub-step methods against
+// each other on the same probe.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "solvers/quasistatic/quasistatic_solver.h"
+#include "solvers/quasistatic/residual.h"
+#include "solvers/quasistatic/topology.h"
+#include "src/model/contact_law.h"
+#include "src/model/contacts.h"
+#include "src/model/error.h"
+#include "src/model/observables.h"
+#include "tests/quasistatic_fixture.h"
+#include "tests/test_util.h"
+
+namespace granprobe {
+namespace {
+
+using quasistatic::AddNearPairs;
+using quasistatic::Builder;
+
+// Φ_s(τ) = ∫₀^τ clamp(K_T·τ', −s, s) dτ': the elastic–perfectly-plastic tangential spring with
+// frozen threshold s; Φ' = −F_T of ReturnToLimit(τ, s, K_T).
+double TangentialEnergy(double tau, double s, double kt) {
+  if (kt * std::abs(tau) <= s) return 0.5 * kt * tau * tau;
+  return s * std::abs(tau) - 0.5 * s * s / kt;
+}
+
+// The incremental potential of a sub-step with frozen thresholds s (per contact of sys):
+// Π(x) = Σ_c [½K_N·h_c₊² + Φ_s_c(δ_c)] − A_ref·Σ_a σ_target,a·ε_a (stress-controlled a),
+// with h_c and δ_c the overlap and trial tangential displacement of the residual (residual.h).
+double Potential(const ResidualSystem& sys, const Eigen::VectorXd& x, const std::vector<double>& s) {
+  const State& ref = sys.reference();
+  const Parameters& p = ref.params;
+  double pi = 0;
+  for (size_t k = 0; k < sys.contacts().size(); ++k) {
+    const ResidualContact& c = sys.contacts()[k];
+    const Vec2 b = sys.Branch(x, c);
+    const ContactGeometry g = ComputeGeometry(b, ref.radius[c.i], ref.radius[c.j]);
+    if (g.overlap > 0) pi += 0.5 * p.kn * g.overlap * g.overlap;
+    const double rho = ref.radius[c.i] * sys.Rotation(x, c.i) + ref.radius[c.j] * sys.Rotation(x, c.j) - c.rot0;
+    pi += TangentialEnergy(c.delta0 + (b - c.branch0).dot(g.t) - rho, s[k], p.kt);
+  }
+  const Vec3 e = sys.Strain(x);
+  for (int a = 0; a < 3; ++a)
+    if (sys.StrainDof(a) >= 0) pi -= ref.cell.Area() * sys.load().stress_target[a] * e[a];
+  return pi;
+}
+
+// The terms of r that are not in ∇Π (r − ∇Π), per contact with force f = F_N·n + F_T·t on j,
+// w = b − b0, d = |b|:
+//  - the rotating frame: F_T·(w·n/d)·t on u_i (−it on u_j): r keeps the force along the
+//    current t, while δ's derivative has the factor (1 − w·n/d) of t's rotation;
+//  - the stress rows: r has Σ f·M_a·b (the Love stress on the current branches), ∇Π has
+//    Σ (F_N·n + (1 − w·n/d)·F_T·t)·M_a·b_ref;
+//  - the cell's work: r has A(ε)·σ_target, Π the reference area A_ref.
+// Each is of the order of the sub-step's displacement relative to d (a few P/K_N) times the
+// forces: the frame term O(μP/K_N)·F_N.
+Eigen::VectorXd NonConservativeTerms(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev) {
+  const State& ref = sys.reference();
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(sys.num_dofs());
+  const Vec3 e = sys.Strain(x);
+  for (size_t k = 0; k < sys.contacts().size(); ++k) {
+    const ResidualContact& c = sys.contacts()[k];
+    const Vec2 b = sys.Branch(x, c);
+    const ContactGeometry g = ComputeGeometry(b, ref.radius[c.i], ref.radius[c.j]);
+    const double fn = NormalForce(g.overlap, ref.params.kn);
+    const double ft = ev.contacts[k].ft;
+    const double stretch = 1.0 - (b - c.branch0).dot(g.n) / g.distance;
+    const Vec2 frame = ft * (1.0 - stretch) * g.t;
+    for (int q = 0; q < 2; ++q) {
+      if (sys.DiskDof(c.i, q) >= 0) out[sys.DiskDof(c.i, q)] += frame[q];
+      if (sys.DiskDof(c.j, q) >= 0) out[sys.DiskDof(c.j, q)] -= frame[q];
+    }
+    const Vec2 f = fn * g.n + ft * g.t, f_pi = fn * g.n + stretch * ft * g.t;
+    for (int a = 0; a < 3; ++a) {
+      if (sys.StrainDof(a) < 0) continue;
+      Vec3 unit = Vec3::Zero();
+      unit[a] = 1;
+      const Mat2 m = FromVec3(unit);
+      out[sys.StrainDof(a)] += f.dot(m * b) - f_pi.dot(m * c.branch_ref);
+    }
+  }
+  (void)e;
+  for (int a = 0; a < 3; ++a)
+    if (sys.StrainDof(a) >= 0) out[sys.StrainDof(a)] -= (ev.area - ref.cell.Area()) * sys.load().stress_target[a];
+  return out;
+}
+
+// A frictional configuration (the residual tests' squeezed gas): contacts with δ inside the
+// cone, every third driven past its limit, the pairs within a small gap added as open
+// contacts (they form under the increment), mixed stress/strain control.
+struct Configuration {
+  std::unique_ptr<ResidualSystem> sys;
+  Eigen::VectorXd x;
+  std::vector<double> thresholds;
+};
+
+Configuration MakeConfiguration() {
+  const State& st = testing::QsPacking();  // κ = 10³, equilibrated
+  const Parameters& p = st.params;
+  StepLoad load;
+  load.stress_controlled = {true, false, true};
+  load.stress_target = StressVec3(st) + Vec3(0.02, 0.0, -0.01);
+  load.strain = Vec3(0.0, 1e-3, 0.0);
+  Builder builder(st, load, FindRattlers(st));
+  Configuration out;
+  out.sys = builder.Build();
+  const int formed = AddNearPairs(*out.sys, 4e-3, builder);
+  std::printf("  %d pairs within the skin join as open contacts\n", formed);
+  out.sys = builder.Build();
+  int k = 0;
+  for (ResidualContact& c : out.sys->mutable_contacts()) {
+    const double fn = p.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
+    if (k++ % 3 || fn <= 0) continue;
+    c.delta0 = (k % 2 ? 2.0 : -2.0) * p.mu * fn / p.kt;
+  }
+  // Frozen thresholds: μF_N at the reference (0 for the open pairs).
+  Evaluation ev0;
+  out.sys->Evaluate(Eigen::VectorXd::Zero(out.sys->num_dofs()), ResidualOptions{}, &ev0);
+  for (const ContactEvaluation& ce : ev0.contacts) out.thresholds.push_back(ce.active ? p.mu * ce.fn : 0.0);
+  std::mt19937_64 rx(23);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  out.x.resize(out.sys->num_dofs());
+  for (int q = 0; q < out.x.size(); ++q) out.x[q] = 2e-4 * uni(rx);
+  for (int q = out.sys->num_disk_dofs(); q < out.x.size(); ++q) out.x[q] *= 1e-1;
+  // The open pairs closed: disk j moved towards i by its gap and a bit more.
+  for (size_t c = 0; c < out.thresholds.size(); ++c) {
+    if (out.thresholds[c] > 0) continue;
+    const ResidualContact& rc = out.sys->contacts()[c];
+    const Vec2 b = out.sys->Branch(out.x, rc);
+    const double gap = b.norm() - st.radius[rc.i] - st.radius[rc.j];
+    for (int q = 0; q < 2; ++q)
+      if (out.sys->DiskDof(rc.j, q) >= 0) out.x[out.sys->DiskDof(rc.j, q)] -= (gap + 2e-4) * b[q] / b.norm();
+  }
+  return out;
+}
+
+// Counts of the contact kinds at x: sticking, sliding, open with a spring (a contact that
+// opened: its threshold is frozen > 0), formed (open at the reference, closed at x).
+struct Kinds {
+  int sticking = 0, sliding = 0, opened = 0, formed = 0;
+};
+Kinds CountKinds(const ResidualSystem& sys, const Eigen::VectorXd& x, const std::vector<double>& s) {
+  ResidualOptions o;
+  o.thresholds = &s;
+  Evaluation ev;
+  sys.Evaluate(x, o, &ev);
+  Kinds k;
+  for (size_t c = 0; c < ev.contacts.size(); ++c) {
+    const ContactEvaluation& ce = ev.contacts[c];
+    if (s[c] == 0 && ce.active) ++k.formed;
+    if (s[c] > 0 && !ce.active) ++k.opened;
+    if (ce.active && s[c] > 0) (ce.sliding ? k.sliding : k.sticking) += 1;
+  }
+  std::printf("  at x: %d sticking, %d sliding, %d opened (spring kept), %d formed\n", k.sticking, k.sliding,
+              k.opened, k.formed);
+  return k;
+}
+
+TEST(IncrementalPotential, GradientIsTheResidualUpToTheNonConservativeTerms) {
+  const Configuration cf = MakeConfiguration();
+  const ResidualSystem& sys = *cf.sys;
+  const Kinds kinds = CountKinds(sys, cf.x, cf.thresholds);
+  ASSERT_GT(kinds.sticking, 100);
+  ASSERT_GT(kinds.sliding, 30);
+  ASSERT_GT(kinds.opened, 0);
+  ASSERT_GT(kinds.formed, 0);
+  ResidualOptions frozen;
+  frozen.thresholds = &cf.thresholds;
+  Evaluation ev;
+  sys.Evaluate(cf.x, frozen, &ev);
+  const Eigen::VectorXd terms = NonConservativeTerms(sys, cf.x, ev);
+  // Central differences of Π, dof by dof; each row compared on the scale of its residual
+  // kind (forces, moments, stress rows).
+  const double h = 1e-7;
+  double err = 0, raw = 0, fmax = 0;
+  for (int q = 0; q < sys.num_dofs(); ++q) {
+    Eigen::VectorXd xp = cf.x, xm = cf.x;
+    xp[q] += h;
+    xm[q] -= h;
+    const double g = (Potential(sys, xp, cf.thresholds) - Potential(sys, xm, cf.thresholds)) / (2 * h);
+    const bool strain_row = q >= sys.num_disk_dofs();
+    const double scale = strain_row ? ev.area * 1.0 : 1.0;
+    err = std::max(err, std::abs(ev.residual[q] - terms[q] - g) / scale);
+    raw = std::max(raw, std::abs(ev.residual[q] - g) / scale);
+    if (!strain_row) fmax = std::max(fmax, std::abs(ev.residual[q]));
+  }
+  std::printf("  max |r - N - grad Pi| = %.3e, max |r - grad Pi| = %.3e, max |N| = %.3e (forces up to %.3e)\n", err,
+              raw, terms.cwiseAbs().maxCoeff(), fmax);
+  EXPECT_LT(err, 1e-7 * fmax);
+  // The terms are there (the check can fail without them) and small next to the forces.
+  EXPECT_GT(raw, 100 * err);
+  EXPECT_LT(terms.head(sys.num_disk_dofs()).cwiseAbs().maxCoeff(), 1e-2 * fmax);
+}
+
+TEST(IncrementalPotential, HessianIsTheSymmetricPartOfTheFrozenTangent) {
+  const Configuration cf = MakeConfiguration();
+  const ResidualSystem& sys = *cf.sys;
+  const Kinds kinds = CountKinds(sys, cf.x, cf.thresholds);
+  ASSERT_GT(kinds.sliding, 30);
+  ASSERT_GT(kinds.opened + kinds.formed, 0);
+  ResidualOptions frozen;
+  frozen.thresholds = &cf.thresholds;
+  frozen.fixed_pattern = true;
+  ResidualOptions symmetric = frozen;
+  symmetric.symmetric = true;
+  Evaluation ev;
+  SparseMatrix jac, hess;
+  sys.Evaluate(cf.x, frozen, &ev, &jac);
+  sys.Evaluate(cf.x, symmetric, &ev, &hess);
+  const Eigen::MatrixXd j = Eigen::MatrixXd(jac), hs = Eigen::MatrixXd(hess);
+  // The frozen tangent is the derivative of the frozen residual, and H its symmetric part.
+  const Eigen::VectorXd row_scale = j.cwiseAbs().rowwise().maxCoeff().cwiseMax(1e-300);
+  double fd_err = 0, hess_err = 0, pi_err = 0;
+  const double h = 1e-7;
+  Evaluation ep, em;
+  Eigen::MatrixXd fd(sys.num_dofs(), sys.num_dofs()), fd_pi(sys.num_dofs(), sys.num_dofs());
+  for (int q = 0; q < sys.num_dofs(); ++q) {
+    Eigen::VectorXd xp = cf.x, xm = cf.x;
+    xp[q] += h;
+    xm[q] -= h;
+    sys.Evaluate(xp, frozen, &ep);
+    sys.Evaluate(xm, frozen, &em);
+    fd.col(q) = (ep.residual - em.residual) / (2 * h);
+    // ∇Π = r − N: its difference is the Hessian of Π.
+    fd_pi.col(q) = (ep.residual - NonConservativeTerms(sys, xp, ep) - em.residual + NonConservativeTerms(sys, xm, em)) /
+                   (2 * h);
+  }
+  const Eigen::MatrixXd sym_fd = 0.5 * (fd + fd.transpose());
+  for (int r = 0; r < sys.num_dofs(); ++r) {
+    fd_err = std::max(fd_err, (fd.row(r) - j.row(r)).cwiseAbs().maxCoeff() / row_scale[r]);
+    hess_err = std::max(hess_err, (sym_fd.row(r) - hs.row(r)).cwiseAbs().maxCoeff() / row_scale[r]);
+    pi_err = std::max(pi_err, (fd_pi.row(r) - hs.row(r)).cwiseAbs().maxCoeff() / row_scale[r]);
+  }
+  const double asym = (j - j.transpose()).cwiseAbs().maxCoeff() / row_scale.maxCoeff();
+  std::printf("  |J - J_fd| %.3e, |H - sym(J_fd)| %.3e, |H - Hess(Pi)_fd| %.3e (row-scaled), |J - J^T| %.3e\n",
+              fd_err, hess_err, pi_err, asym);
+  EXPECT_LT(fd_err, 1e-6);
+  EXPECT_LT(hess_err, 1e-6);
+  // H is Π's Hessian up to the derivatives of the non-conservative terms (a few P/K_N of
+  // the stiffness), and the frozen tangent itself is not symmetric (the geometric terms).
+  // Their relative size: the tangential forces against K_N·d, the increment against d.
+  double fmax = 0;
+  for (const ContactEvaluation& ce : ev.contacts) fmax = std::max(fmax, std::abs(ce.fn));
+  const State& ref = sys.reference();
+  const double dmin = 2 * *std::min_element(ref.radius.begin(), ref.radius.end());
+  const double bound = 10 * (ref.params.mu * fmax / (ref.params.kn * dmin) + cf.x.cwiseAbs().maxCoeff() / dmin);
+  std::printf("  bound on |H - Hess(Pi)|: %.3e\n", bound);
+  EXPECT_LT(pi_err, bound);
+  EXPECT_GT(asym, 10 * hess_err);
+}
+
+// The two sub-step formulations reach the same equilibrium on a probe that slides.
+TEST(SubstepMethods, VariationalAndSemismoothAgree) {
+  const State& st = testing::QsPacking();
+  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
+  QuasistaticOptions o;
+  o.tol = 1e-10;
+  // With no contact skin both form contacts the same way (at converged iterates, their
+  // tangential spring starting there), and they reach the same equilibrium.
+  o.contact_skin = 0;
+  const StepResult v = SolveStep(st, control, o);
+  o.method = SubstepMethod::kSemismooth;
+  const StepResult s = SolveStep(st, control, o);
+  std::printf("variational: %s\nsemismooth: %s\n", v.summary.BriefReport().c_str(), s.summary.BriefReport().c_str());
+  ASSERT_TRUE(v.summary.ok()) << v.summary.FullReport();
+  ASSERT_TRUE(s.summary.ok()) << s.summary.FullReport();
+  EXPECT_GT(v.summary.n_sliding, 10);
+  EXPECT_LT(v.summary.residuals.Max(), 1e-10);
+  const double rel = (v.strain - s.strain).norm() / s.strain.norm();
+  std::printf("  |deps_v - deps_s| / |deps| = %.3e, sliding %d vs %d\n", rel, v.summary.n_sliding,
+              s.summary.n_sliding);
+  EXPECT_LT(rel, 1e-9);
+  EXPECT_EQ(v.summary.n_sliding, s.summary.n_sliding);
+  EXPECT_EQ(ParseSubstepMethod("variational"), SubstepMethod::kVariational);
+  EXPECT_EQ(ParseSubstepMethod("semismooth"), SubstepMethod::kSemismooth);
+  EXPECT_THROW(ParseSubstepMethod("newton"), InputError);
+}
+
+}  // namespace
+}  // namespace granprobe
