@@ -207,6 +207,7 @@ TEST(ProbeCli, BadInputExitsTwoAndWritesNothing) {
       {"solver", f.good + " --set inplane --solver newton", "unknown solver"},
       {"base", f.good + " --set inplane --base -1", "base"},
       {"missing state", f.dir + "/none.h5 --set inplane", "none.h5"},
+      {"quasistatic method", f.good + " --set inplane --qs-method newton", "--qs-method newton"},
   };
   for (const BadCase& c : cases) {
     const auto r = RunCli("probe " + c.args + " -o " + out + " --quiet");
@@ -260,6 +261,31 @@ TEST(ProbeCli, WritesTableAndSlidingCompanion) {
     max_direction = std::max(max_direction, s.direction);
   }
   EXPECT_LT(max_direction, 12);
+}
+
+// --qs-method: both sub-step formulations on the same probes, the same table to the tolerance.
+TEST(ProbeCli, BothQuasistaticMethodsGiveTheSameTable) {
+  const Files& f = StateFiles();
+  std::vector<std::vector<ProbeRecord>> tables;
+  for (const std::string m : {"variational", "semismooth"}) {
+    const std::string out = f.dir + "/method_" + m + ".csv";
+    const auto r = RunCli("probe " + f.good + " --set inplane --amplitudes 1,4 --json --qs-method " + m + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["qs_method"], m);
+    tables.push_back(ReadProbeTable(out));
+  }
+  ASSERT_EQ(tables[0].size(), 24u);
+  ASSERT_EQ(tables[1].size(), 24u);
+  double worst = 0;
+  for (size_t k = 0; k < tables[0].size(); ++k) {
+    const ProbeRecord &a = tables[0][k], &b = tables[1][k];
+    EXPECT_EQ(a.status, "converged");
+    EXPECT_EQ(b.status, "converged");
+    EXPECT_EQ(a.n_sliding, b.n_sliding) << k;
+    worst = std::max(worst, (a.deps - b.deps).norm() / b.deps.norm());
+  }
+  std::printf("  max |deps_variational - deps_semismooth| / |deps| = %.3e\n", worst);
+  EXPECT_LT(worst, 1e-6);
 }
 
 // A DEM budget far too small: the first amplitude of every direction fails. The table is

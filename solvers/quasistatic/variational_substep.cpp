@@ -424,14 +424,22 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         fi = ls.cholesky.Factorize(AddShift(h, shift));
       }
       ++ls.factorizations;
-      if (fi.ok() || fi.status != FactorStatus::kNotPositiveDefinite || attempt == 4) break;
+      if (fi.ok() || fi.status != FactorStatus::kNotPositiveDefinite || attempt == 9) break;
       const std::vector<int> disks = DisksOfColumns(*sys, {fi.column});
       if (o.verbosity >= 2) std::fprintf(stderr, "    factorization failed at column %d (disk %d): shift raised\n",
                                          fi.column, disks.empty() ? -1 : disks[0]);
       if (fi.column < 0) break;
-      const double level = o.shift_floor * std::pow(100.0, attempt + 1);
-      for (int i : disks) RaiseShift(*sys, i, level, &shift);
-      if (disks.empty()) shift.entries.emplace_back(fi.column, fi.column, level * reference.params.kn);
+      if (attempt < 4) {
+        // A local defect: the disk of the failed pivot.
+        const double level = o.shift_floor * std::pow(100.0, attempt + 1);
+        for (int i : disks) RaiseShift(*sys, i, level, &shift);
+        if (disks.empty()) shift.entries.emplace_back(fi.column, fi.column, level * reference.params.kn);
+      } else {
+        // A collective negative curvature (the geometric terms of many sliding contacts):
+        // a shift on every disk, growing tenfold, as a trust region would.
+        const double level = o.shift_floor * std::pow(10.0, attempt - 3);
+        for (int i = 0; i < reference.NumDisks(); ++i) RaiseShift(*sys, i, level, &shift);
+      }
      }
      ls.factor_valid = fi.ok();
      ls.factor_dofs = sys->num_dofs();
@@ -498,8 +506,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         reuse = false;
         factorize();
         if (!fi.ok()) {
-          res.status = StepSummary::Status::kFailure;
-          res.message = "refactorization failed: " + fi.message;
+          res.status = fi.status == FactorStatus::kNotPositiveDefinite ? StepSummary::Status::kUnstable
+                                                                       : StepSummary::Status::kFailure;
+          res.message = "the shifted frozen-threshold Hessian is not positive definite at refactorization (" +
+                        fi.message + ")";
+          res.iterations = it;
           return res;
         }
         CpuTimer timer(&ls.cpu_krylov);

@@ -135,6 +135,9 @@ void RegisterProbe(CLI::App& app) {
   cmd->add_option("--qs-method", args->qs_method,
                   "quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
       ->capture_default_str();
+  cmd->add_option("--qs-contact-skin", args->options.quasistatic.contact_skin,
+                  "quasistatic, variational: pairs within this gap (d) join each sub-step as open contacts")
+      ->capture_default_str();
   cmd->add_option("--max-iterations", args->options.quasistatic.max_iterations,
                   "quasistatic: Newton iterations per sub-step")
       ->capture_default_str();
