@@ -5,8 +5,8 @@
 // κ = 10⁴, and a DEM assembly (isotropic) — probed along every in-plane, out-of-plane and
 // shear direction with amplitudes up to 0.2 P. The quasistatic engine must converge on
 // every record (to 10⁻⁹); a direction where it does not must be one where the DEM (to 10⁻⁹)
-// fails too (two known exceptions, listed below). Where both converge, one direction in three
-// of each set is compared with the DEM.
+// fails too. Where both converge, one direction in three of each set is compared with the
+// DEM.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -118,13 +118,6 @@ struct CorpusCase {
   const char* set;
 };
 
-// Directions on which the quasistatic engine (both sub-step methods) stalls below 10⁻⁶ while
-// the DEM converges (measured: variational no_convergence at k = 8 and 10).
-bool IsKnownFailure(const CorpusCase& c, const std::string& label) {
-  return std::string(c.packing) == "dem_biaxial_q14" && std::string(c.set) == "outofplane" &&
-         (label == "a180-" || label == "a225-");
-}
-
 class RobustnessCorpus : public ::testing::TestWithParam<CorpusCase> {};
 
 TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
@@ -159,25 +152,15 @@ TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
   for (const std::string& w : qs.warnings) std::printf("  warning: %s\n", w.c_str());
   std::printf("  %s %s: %zu directions, %zu not converged, %d iterations, up to %d sliding, %.2f s\n", c.packing,
               c.set, dirs.size(), failed.size(), iterations, sliding, qs.seconds);
-  // Where the quasistatic engine fails, the DEM must fail too — except for the known
-  // failures below (the DEM converges there: open defects of the engine, docs/quasistatic.md
-  // "Not done yet"), which must keep failing until they are fixed and taken off the list.
+  // Where the quasistatic engine fails, the DEM must fail too.
   if (!failed.empty()) {
     const ProbeRunSummary dem = RunCorpusProbes(st, failed, ProbeSolver::kDem);
     for (size_t d = 0; d < failed.size(); ++d) {
       bool dem_ok = true;
       for (size_t k = 0; k < na; ++k) dem_ok = dem_ok && dem.records[d * na + k].status == "converged";
-      if (IsKnownFailure(c, failed[d].label)) {
-        std::printf("  %s: known failure (the DEM %s)\n", failed[d].label.c_str(), dem_ok ? "converges" : "fails too");
-        continue;
-      }
       EXPECT_FALSE(dem_ok) << failed[d].label << ": the DEM converges where the quasistatic engine does not";
     }
   }
-  for (const ProbeDirection& d : dirs)
-    if (IsKnownFailure(c, d.label))
-      EXPECT_TRUE(std::any_of(failed.begin(), failed.end(), [&](const ProbeDirection& f) { return f.label == d.label; }))
-          << d.label << " converges now: take it off the known failures";
   EXPECT_GT(sliding, 0);
   // Agreement with the DEM where both converge (one direction in three).
   const ProbeRunSummary dem = RunCorpusProbes(st, compare, ProbeSolver::kDem);

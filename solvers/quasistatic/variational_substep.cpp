@@ -375,7 +375,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
     const std::vector<double> s = Thresholds(ev, mu);
     int kinks = 0;
-    const std::vector<char> mask =
+    std::vector<char> mask =
         KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
     ResidualOptions frozen = exact;
     frozen.thresholds = &s;
@@ -385,7 +385,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // into the reference sit on their limit to the last bit): elsewhere it is the derivative,
     // and Newton converges quadratically once the sliding set is right.
     int exact_kinks = 0;
-    const std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, &exact_kinks);
+    std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, &exact_kinks);
     ResidualOptions tangent = exact;
     tangent.stick_tangent = &exact_mask;
     Evaluation eh;
@@ -518,6 +518,37 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         ls.krylov_iterations += krylov;
       }
       if (!gmres_ok) ls.force_refactor = true;
+      // Stalled Newton (the max residual no better than 0.9 of its value 4 iterations back):
+      // contacts near a kink cycle between their elements, each step overshooting into the
+      // other side. A contact that slides at x but sticks at x + d takes the sticking element
+      // and the direction is recomputed, until the elements agree with the side the step
+      // goes to (at most 3 times).
+      const size_t nh0 = res.history.size();
+      if (gmres_ok && nh0 >= 5 && res.history[nh0 - 1] > 0.9 * res.history[nh0 - 5]) {
+        for (int pass = 0; pass < 3; ++pass) {
+          Evaluation e1;
+          sys->Evaluate(x + d, exact, &e1, nullptr);
+          int flipped = 0;
+          for (size_t k = 0; k < exact_mask.size(); ++k)
+            if (!exact_mask[k] && ev.contacts[k].active && ev.contacts[k].sliding && e1.contacts[k].active &&
+                !e1.contacts[k].sliding)
+              exact_mask[k] = 1, ++flipped;
+          if (o.verbosity >= 2) std::fprintf(stderr, "      newton kink consistency: %d contacts to the stiff side\n", flipped);
+          if (flipped == 0) break;
+          {
+            CpuTimer timer(&ls.cpu_assemble);
+            sys->Evaluate(x, tangent, &eh, &jac);
+          }
+          const SparseMatrix js2 = AddShift(jac, shift);
+          Eigen::VectorXd d2;
+          bool ok2 = false;
+          CpuTimer timer(&ls.cpu_krylov);
+          krylov = Gmres(js2, rhs, weights, precond, eta, o.max_krylov_iterations, &d2, &ok2);
+          ls.krylov_iterations += krylov;
+          if (!ok2) break;
+          d = d2;
+        }
+      }
     }
     // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
     // definite), and the yardstick of the Newton direction, which the non-associated tangent
@@ -539,6 +570,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // that contains the frozen direction: it is used if it descends and is not too long.
     const bool newton_ok = krylov > 0 && d.allFinite() &&
                            d.head(nd).cwiseAbs().maxCoeff() <= o.newton_length_ratio * frozen_length;
+    // Stalled: the max residual no better than 0.9 of its value 4 iterations back (a
+    // two-cycle of frozen steps). The frozen-threshold direction then gets consistent kinks
+    // and a line search on Π_s (below): a descent step of the convex problem.
+    const size_t nh = res.history.size();
     bool newton = newton_ok && ev.residual.dot(d) < 0;
     if (newton_ok && !newton) {
       // Not a descent direction of the potential (the non-associated tangent can make
@@ -572,19 +607,67 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       std::fprintf(stderr, "      newton rejected: finite %d, r.d %.3e, length ratio %.3e\n", (int)d.allFinite(),
                    ev.residual.dot(d), d.head(nd).cwiseAbs().maxCoeff() / frozen_length);
     if (!newton) d = d_frozen;
+    const bool stalled = !newton && nh >= 5 && res.history[nh - 1] > 0.9 * res.history[nh - 5];
+    if (stalled) {
+      // Kink consistency (stalled frozen steps): a contact that slides at x has no
+      // tangential stiffness in H, but if the full step brings it back inside its cone the
+      // potential along the step has its sticking curvature, and the step overshoots — the
+      // line search then stops short, and the next step goes back (the two-cycle). Such
+      // contacts take the stiff side and the direction is recomputed, until the elements
+      // agree with the side the step goes to (at most 3 times).
+      ResidualOptions fz = exact;
+      fz.thresholds = &s;
+      for (int pass = 0; pass < 3; ++pass) {
+        Evaluation e1;
+        sys->Evaluate(x + d, fz, &e1, nullptr);
+        int flipped = 0;
+        for (size_t k = 0; k < mask.size(); ++k)
+          if (!mask[k] && eh.contacts[k].active && eh.contacts[k].sliding && e1.contacts[k].active &&
+              !e1.contacts[k].sliding)
+            mask[k] = 1, ++flipped;
+        if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
+        if (flipped == 0) break;
+        {
+          CpuTimer timer(&ls.cpu_assemble);
+          sys->Evaluate(x, frozen, &eh, &h);
+        }
+        std::vector<int> ignored;
+        shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
+        factorize();
+        ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
+        Eigen::MatrixXd out;
+        if (!fi.ok() || !ls.cholesky.Solve(rhs, &out)) break;
+        d = out.col(0);
+      }
+      if (!fi.ok()) {
+        res.status = StepSummary::Status::kUnstable;
+        res.message = "the shifted frozen-threshold Hessian is not positive definite (" + fi.message + ")";
+        res.iterations = it;
+        return res;
+      }
+    }
     ++res.linear_solves;
     const double slope0 = ev.residual.dot(d);
     const double max_step = o.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
+    // The line search runs on the exact residual (thresholds following F_N along the line):
+    // it then passes the Coulomb kinks of the coupled problem. When the iteration stalls
+    // (a two-cycle between the frozen directions and the moving thresholds), it runs on the
+    // frozen-threshold residual,
+    // the exact derivative of the convex Π_s along the line: each step then descends Π_s, and
+    // the thresholds update between steps (the fixed point of the successive approximations).
     LineSearchResult lsr;
     {
       CpuTimer timer(&ls.cpu_evaluate);
-      lsr = LineSearch(*sys, x, d, exact, slope0, std::min(o.max_step, max_step), 12, &ev);
+      ResidualOptions line = exact;
+      if (stalled) line.thresholds = &s;
+      lsr = LineSearch(*sys, x, d, line, slope0, std::min(o.max_step, max_step), 12, &ev);
+      if (stalled) sys->Evaluate(x + lsr.step * d, exact, &ev, nullptr);
     }
     ls.line_search_evaluations += lsr.evaluations;
     if (o.verbosity >= 2)
       std::fprintf(stderr,
                    "    it %d: residual %.3e, sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
-                   it, nm.max, eh.n_sliding, kinks, shifted, newton ? "newton" : "frozen", krylov, lsr.step,
+                   it, nm.max, eh.n_sliding, kinks, shifted, newton ? "newton" : stalled ? "frozen, frozen line" : "frozen", krylov, lsr.step,
                    lsr.evaluations);
     res.iterations = it + 1;
     prev_residual = nm.max;

@@ -138,6 +138,9 @@ void RegisterProbe(CLI::App& app) {
   cmd->add_option("--qs-contact-skin", args->options.quasistatic.contact_skin,
                   "quasistatic, variational: pairs within this gap (d) join each sub-step as open contacts")
       ->capture_default_str();
+  cmd->add_option("--qs-verbosity", args->options.quasistatic.verbosity,
+                  "quasistatic: solver trace on stderr (0 none, 1 sub-steps, 2 iterations, 3 details)")
+      ->capture_default_str();
   cmd->add_option("--max-iterations", args->options.quasistatic.max_iterations,
                   "quasistatic: Newton iterations per sub-step")
       ->capture_default_str();
