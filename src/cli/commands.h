@@ -14,5 +14,6 @@ void RegisterBiaxial(CLI::App& app);
 void RegisterEquilibrate(CLI::App& app);
 void RegisterProbe(CLI::App& app);
 void RegisterCampaign(CLI::App& app);
+void RegisterAnalyze(CLI::App& app);
 
 }  // namespace granprobe::cli

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   cli::RegisterEquilibrate(app);
   cli::RegisterProbe(app);
   cli::RegisterCampaign(app);
+  cli::RegisterAnalyze(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);
