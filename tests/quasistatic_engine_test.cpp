@@ -74,6 +74,20 @@ TEST(QuasistaticEngine, BiaxialReachesItsStopsInEquilibrium) {
   EXPECT_EQ(header.rfind("step,time,eps11,eps22", 0), 0u);
 }
 
+// --qs-method on the engine: the semismooth sub-step polishes the same state to the same
+// stress; an unknown method is bad input (exit 2, nothing written).
+TEST(QuasistaticEngine, EquilibrateWithEitherSubstepMethod) {
+  const std::string in = DemState();
+  const std::string dir = std::filesystem::path(in).parent_path();
+  const auto r = RunCli("equilibrate " + in + " -o " + dir + "/eq_semismooth.h5 --engine quasistatic --qs-method semismooth --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_LT(InfoResidual(dir + "/eq_semismooth.h5"), 1e-9);
+  const auto bad = RunCli("equilibrate " + in + " -o " + dir + "/eq_bad.h5 --engine quasistatic --qs-method newton --quiet");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--qs-method newton"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/eq_bad.h5"));
+}
+
 TEST(QuasistaticEngine, BadOptions) {
   QuasistaticEngineOptions o;
   o.strain_increment = -1;

@@ -27,6 +27,7 @@ struct CampaignArgs {
   std::string engine = "quasistatic";
   std::string amplitudes = "1:12";
   std::string mpi = "auto";
+  std::string qs_method = "variational";
   int threads = 0;
   bool json = false;
   bool quiet = false;
@@ -91,6 +92,7 @@ void RunCampaignCommand(CampaignArgs& a) {
     a.options.sets = SplitCommas(a.sets);
     a.options.engine = ParseCampaignEngine(a.engine);
     a.options.probe.amplitudes = ParseAmplitudes(a.amplitudes);
+    a.options.probe.quasistatic.method = ParseSubstepMethod(a.qs_method);
     campaign = std::make_unique<Campaign>(a.options, mpi.rank() == 0);
   } catch (const InputError& e) {
     if (!mpi.active()) throw;
@@ -168,6 +170,9 @@ void RegisterCampaign(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--slip-threshold", args->options.probe.slip_threshold,
                   "a contact slides when |slip| > this * |deps| * d")
+      ->capture_default_str();
+  cmd->add_option("--qs-method", args->qs_method,
+                  "quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "worker processes (0: all cores); under MPI one per rank")
       ->capture_default_str();
