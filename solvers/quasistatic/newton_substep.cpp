@@ -385,18 +385,7 @@ SubstepResult SolveSubstep(const State& reference, const std::vector<bool>& ratt
       std::fprintf(stderr, "    newton %d: residual %.3e, sliding %d, active %d, dofs %d, last solve: %s, %d krylov\n",
                    it, nm.max, ev.n_sliding, ev.n_active, sys->num_dofs(), ls.last_reused ? "reused" : "factored",
                    ls.last_krylov);
-    if (!std::isfinite(nm.max)) {
-      res.status = StepSummary::Status::kFailure;
-      res.message = "non-finite residual";
-      return res;
-    }
-    const double strain_norm = sys->Strain(x).norm();
-    res.max_strain = std::max(res.max_strain, strain_norm);
-    if (strain_norm > o.max_strain) {
-      res.status = StepSummary::Status::kLoadLimit;
-      res.message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
-      return res;
-    }
+    if (!IterateIsSound(*sys, x, nm.max, o.max_strain, &res)) return res;
     if (nm.max < o.tol || at_floor) {
       at_floor = false;
       // Rattlers are taken out at converged iterates only: there the contacts of a disk left

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "src/model/contact_law.h"
+#include "src/model/error.h"
 #include "src/model/contacts.h"
 #include "src/model/neighbors.h"
 
@@ -377,6 +378,23 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
     kept.push_back(c);
   }
   st.contacts = std::move(kept);
+}
+
+bool IterateIsSound(const ResidualSystem& sys, const Eigen::VectorXd& x, double max_residual, double max_strain,
+                    SubstepResult* res) {
+  if (!std::isfinite(max_residual)) {
+    res->status = StepSummary::Status::kFailure;
+    res->message = "non-finite residual";
+    return false;
+  }
+  const double strain_norm = sys.Strain(x).norm();
+  res->max_strain = std::max(res->max_strain, strain_norm);
+  if (strain_norm > max_strain) {
+    res->status = StepSummary::Status::kLoadLimit;
+    res->message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace granprobe::quasistatic

@@ -131,6 +131,12 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
 // is refined). Returns the number added.
 int AddNearPairs(const ResidualSystem& sys, double skin, Builder& builder);
 
+// Checks an iterate: a non-finite residual is a kFailure, a cell strain |ε⃗| beyond
+// max_strain a kLoadLimit (status and message set in *res, false returned); records the
+// largest strain seen in res->max_strain.
+bool IterateIsSound(const ResidualSystem& sys, const Eigen::VectorXd& x, double max_residual, double max_strain,
+                    SubstepResult* res);
+
 // Rattlers that SeparateRattlers could not free: in `separated` (a state after
 // SeparateRattlers) they still carry a contact with a normal force above `fmin` (a pair of
 // rattlers in a cavity that became too small for both, a rattler pressed into a corner).

@@ -234,6 +234,23 @@ int RelaxDisk(const ResidualSystem& sys, int i, const std::vector<int>& contacts
   return it;
 }
 
+// Contacts that slide at x (at_x) but stick after the step (at_step) take the stiff side
+// in `mask` (kink consistency); returns how many changed.
+int StiffenCrossedKinks(const Evaluation& at_x, const Evaluation& at_step, std::vector<char>* mask) {
+  int flipped = 0;
+  for (size_t k = 0; k < mask->size(); ++k)
+    if (!(*mask)[k] && at_x.contacts[k].active && at_x.contacts[k].sliding && at_step.contacts[k].active &&
+        !at_step.contacts[k].sliding)
+      (*mask)[k] = 1, ++flipped;
+  return flipped;
+}
+
+// The iteration stalls: its max residual no better than 0.9 of its value 4 iterations back.
+bool Stalled(const std::vector<double>& history) {
+  const size_t n = history.size();
+  return n >= 5 && history[n - 1] > 0.9 * history[n - 5];
+}
+
 struct LineSearchResult {
   double step = 0;
   int evaluations = 0;
@@ -333,18 +350,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   for (int it = 0; it <= o.max_iterations; ++it) {
     const Norms nm = Measure(*sys, ev, pressure);
     res.history.push_back(nm.max);
-    if (!std::isfinite(nm.max)) {
-      res.status = StepSummary::Status::kFailure;
-      res.message = "non-finite residual";
-      return res;
-    }
-    const double strain_norm = sys->Strain(x).norm();
-    res.max_strain = std::max(res.max_strain, strain_norm);
-    if (strain_norm > o.max_strain) {
-      res.status = StepSummary::Status::kLoadLimit;
-      res.message = "the cell strain runs away (|eps| = " + FormatNumber(strain_norm) + " > max_strain)";
-      return res;
-    }
+    if (!IterateIsSound(*sys, x, nm.max, o.max_strain, &res)) return res;
     // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
     const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
@@ -523,16 +529,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       // other side. A contact that slides at x but sticks at x + d takes the sticking element
       // and the direction is recomputed, until the elements agree with the side the step
       // goes to (at most 3 times).
-      const size_t nh0 = res.history.size();
-      if (gmres_ok && nh0 >= 5 && res.history[nh0 - 1] > 0.9 * res.history[nh0 - 5]) {
+      if (gmres_ok && Stalled(res.history)) {
         for (int pass = 0; pass < 3; ++pass) {
           Evaluation e1;
           sys->Evaluate(x + d, exact, &e1, nullptr);
-          int flipped = 0;
-          for (size_t k = 0; k < exact_mask.size(); ++k)
-            if (!exact_mask[k] && ev.contacts[k].active && ev.contacts[k].sliding && e1.contacts[k].active &&
-                !e1.contacts[k].sliding)
-              exact_mask[k] = 1, ++flipped;
+          const int flipped = StiffenCrossedKinks(ev, e1, &exact_mask);
           if (o.verbosity >= 2) std::fprintf(stderr, "      newton kink consistency: %d contacts to the stiff side\n", flipped);
           if (flipped == 0) break;
           {
@@ -570,10 +571,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // that contains the frozen direction: it is used if it descends and is not too long.
     const bool newton_ok = krylov > 0 && d.allFinite() &&
                            d.head(nd).cwiseAbs().maxCoeff() <= o.newton_length_ratio * frozen_length;
-    // Stalled: the max residual no better than 0.9 of its value 4 iterations back (a
-    // two-cycle of frozen steps). The frozen-threshold direction then gets consistent kinks
-    // and a line search on Π_s (below): a descent step of the convex problem.
-    const size_t nh = res.history.size();
     bool newton = newton_ok && ev.residual.dot(d) < 0;
     if (newton_ok && !newton) {
       // Not a descent direction of the potential (the non-associated tangent can make
@@ -607,7 +604,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       std::fprintf(stderr, "      newton rejected: finite %d, r.d %.3e, length ratio %.3e\n", (int)d.allFinite(),
                    ev.residual.dot(d), d.head(nd).cwiseAbs().maxCoeff() / frozen_length);
     if (!newton) d = d_frozen;
-    const bool stalled = !newton && nh >= 5 && res.history[nh - 1] > 0.9 * res.history[nh - 5];
+    // A stalled frozen iteration (a two-cycle of frozen steps) gets consistent kinks and a
+    // line search on Π_s (below): a descent step of the convex problem.
+    const bool stalled = !newton && Stalled(res.history);
     if (stalled) {
       // Kink consistency (stalled frozen steps): a contact that slides at x has no
       // tangential stiffness in H, but if the full step brings it back inside its cone the
@@ -620,11 +619,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       for (int pass = 0; pass < 3; ++pass) {
         Evaluation e1;
         sys->Evaluate(x + d, fz, &e1, nullptr);
-        int flipped = 0;
-        for (size_t k = 0; k < mask.size(); ++k)
-          if (!mask[k] && eh.contacts[k].active && eh.contacts[k].sliding && e1.contacts[k].active &&
-              !e1.contacts[k].sliding)
-            mask[k] = 1, ++flipped;
+        const int flipped = StiffenCrossedKinks(eh, e1, &mask);
         if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
         if (flipped == 0) break;
         {
