@@ -64,7 +64,8 @@ def main():
     else:
         jobs.append((a.set or "inplane", ["--set", a.set or "inplane"]))
     for state in a.states:
-        stem = os.path.splitext(os.path.basename(state))[0]
+        # The whole path in the output names: stops of different samples share file stems.
+        stem = os.path.splitext(state)[0].strip("./").replace("/", "_")
         print("\n### %s (amplitudes %s)\n" % (state, a.amplitudes))
         print("| probes | method | converged | failed | iterations | row s | CPU s | wall s | max rel. diff δε⃗ | δε⃗ᴾ |")
         print("|---|---|---|---|---|---|---|---|---|---|")
