@@ -109,6 +109,24 @@ int JournalTasks(const std::string& folder) {
   return static_cast<int>(ReadJournal(folder + "/journal").records.size());
 }
 
+// The campaign folder is the analysis's input: a campaign given a state by a path relative
+// to the working directory records it so that `granprobe analyze FOLDER` finds it.
+TEST(Campaign, AnalyzeReadsTheCampaignFolder) {
+  const std::string dir = testing::TempDir("campaign_analyze");
+  const std::vector<std::string> st = WriteFixtureStates(dir);
+  const std::string relative = std::filesystem::relative(st[1]).string();
+  ASSERT_FALSE(std::filesystem::path(relative).is_absolute());
+  const auto r = testing::RunCli("campaign " + relative + " --sets inplane,shear --amplitudes 1:3 --quiet -o " + dir + "/c");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir + "/c/campaign.json"));
+  EXPECT_TRUE(std::filesystem::path(j["states"][0]["path"].get<std::string>()).is_absolute());
+  const auto a = testing::RunCli("analyze " + dir + "/c --no-figures --json -o " + dir + "/a");
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const nlohmann::json an = nlohmann::json::parse(Slurp(dir + "/a/analysis.json"));
+  ASSERT_EQ(an["points"].size(), 1u);
+  std::printf("  analysis of the campaign: %s\n", an["points"][0].dump().substr(0, 200).c_str());
+}
+
 TEST(Campaign, ThreadCountsAndMpiRanksGiveIdenticalTables) {
   const std::string dir = testing::TempDir("campaign_threads");
   const std::vector<std::string> st = WriteFixtureStates(dir);

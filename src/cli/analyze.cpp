@@ -87,8 +87,9 @@ void AddCampaign(const fs::path& dir, Inputs& in) {
     Require(s.is_object() && s.contains("id") && s["id"].is_string() && s.contains("path") &&
                 s["path"].is_string(),
             json.string() + ": every entry of \"states\" needs string \"id\" and \"path\"");
+    // A relative path is taken from the campaign folder, else from the working directory.
     fs::path p = s["path"].get<std::string>();
-    if (p.is_relative()) p = dir / p;
+    if (p.is_relative() && fs::exists(dir / p)) p = dir / p;
     in.states.emplace(s["id"].get<std::string>(), p.string());
   }
 }

@@ -307,8 +307,9 @@ nlohmann::json Campaign::SummaryJson(const std::vector<CampaignTaskResult>& resu
         failures.push_back({{"state", cs.id}, {"engine", engine}, {"direction", tasks_[t].direction},
                             {"label", cs.directions[tasks_[t].direction].label}, {"message", r.result.failure}});
     }
+    // The absolute path: `granprobe analyze` reads the states from any working directory.
     sts.push_back({{"id", cs.id},
-                   {"path", cs.path},
+                   {"path", fs::absolute(cs.path).lexically_normal().string()},
                    {"checksum", Hex(cs.checksum)},
                    {"n_disks", cs.start.s0.NumDisks()},
                    {"kappa", cs.start.s0.params.Kappa()},
