@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -157,9 +158,15 @@ TEST(Campaign, ThreadCountsAndMpiRanksGiveIdenticalTables) {
   EXPECT_EQ(j["sets"][2]["first_direction"], 4);
 
 #ifdef GRANPROBE_HAVE_MPI
+  // Under `make sanitize` the ranks' leak check is off: OpenMPI leaves its own allocations
+  // (in components it has dlopened and closed, which LeakSanitizer cannot name or suppress)
+  // at MPI_Finalize. Address and undefined-behaviour checks stay on; the one-process runs
+  // above check the campaign's own memory.
+  const std::string mpiexec = std::string(GRANPROBE_MPIEXEC) + " --allow-run-as-root --oversubscribe" +
+                              (std::getenv("ASAN_OPTIONS") ? " -x ASAN_OPTIONS=detect_leaks=0:abort_on_error=1" : "");
   for (int ranks : {1, 2}) {
     const std::string out = dir + "/mpi" + std::to_string(ranks);
-    const std::string cmd = std::string(GRANPROBE_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " +
+    const std::string cmd = mpiexec + " -np " +
                             std::to_string(ranks) + " " + GRANPROBE_CLI + " campaign " + common + " -o " + out +
                             " > " + out + ".log 2>&1";
     const auto t0 = Clock::now();
@@ -171,7 +178,7 @@ TEST(Campaign, ThreadCountsAndMpiRanksGiveIdenticalTables) {
   }
   // Bad input under MPI: every rank checks, one message, exit 2, nothing written.
   const std::string bad = dir + "/mpibad";
-  const int code = std::system((std::string(GRANPROBE_MPIEXEC) + " --allow-run-as-root --oversubscribe -np 2 " +
+  const int code = std::system((mpiexec + " -np 2 " +
                                 GRANPROBE_CLI + " campaign " + st[0] + " --sets shear,sideways -o " + bad + " > " +
                                 bad + ".log 2>&1").c_str());
   const std::string log = Slurp(bad + ".log");
