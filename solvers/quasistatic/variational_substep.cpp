@@ -313,6 +313,96 @@ LineSearchResult LineSearch(const ResidualSystem& sys, const Eigen::VectorXd& x,
   return out;
 }
 
+// Factors H + Λ (Λ = *shift) into ls.cholesky and records what the factor belongs to. A
+// pivot that fails (a collective mechanism, or negative curvature beyond the floor) gets its
+// disk's shift raised, ×100 up to 4 times; then every disk's, tenfold up to 6 times (a
+// collective negative curvature, e.g. the geometric terms of many sliding contacts, as a
+// trust region would), before the Hessian is called indefinite.
+FactorInfo FactorShiftedHessian(const ResidualSystem& sys, const SparseMatrix& h, const std::vector<signed char>& elements,
+                                const QuasistaticOptions& o, Shift* shift, VariationalSolvers& ls) {
+  const State& ref = sys.reference();
+  FactorInfo fi;
+  for (int attempt = 0;; ++attempt) {
+    {
+      CpuTimer timer(&ls.cpu_factor);
+      fi = ls.cholesky.Factorize(AddShift(h, *shift));
+    }
+    ++ls.factorizations;
+    if (fi.ok() || fi.status != FactorStatus::kNotPositiveDefinite || attempt == 9) break;
+    const std::vector<int> disks = DisksOfColumns(sys, {fi.column});
+    if (o.verbosity >= 2)
+      std::fprintf(stderr, "    factorization failed at column %d (disk %d): shift raised\n", fi.column,
+                   disks.empty() ? -1 : disks[0]);
+    if (fi.column < 0) break;
+    if (attempt < 4) {
+      const double level = o.shift_floor * std::pow(100.0, attempt + 1);
+      for (int i : disks) RaiseShift(sys, i, level, shift);
+      if (disks.empty()) shift->entries.emplace_back(fi.column, fi.column, level * ref.params.kn);
+    } else {
+      const double level = o.shift_floor * std::pow(10.0, attempt - 3);
+      for (int i = 0; i < ref.NumDisks(); ++i) RaiseShift(sys, i, level, shift);
+    }
+  }
+  ls.factor_valid = fi.ok();
+  ls.factor_dofs = sys.num_dofs();
+  ls.factor_rattlers = sys.rattler();
+  ls.factor_stress = sys.load().stress_controlled;
+  ls.factor_system = &sys;
+  ls.factor_elements = elements;
+  ls.force_refactor = false;
+  return fi;
+}
+
+// The kept factor serves this iteration: the same dof layout and, within the system it was
+// computed for, at most max(refactor_changes_min, refactor_changes_fraction × contacts)
+// contact elements changed. A factor of another system of the same layout (the next
+// sub-step's) is kept too: it only preconditions GMRES, which refactors when it fails.
+bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, const std::vector<signed char>& elements,
+                    const QuasistaticOptions& o) {
+  if (!ls.factor_valid || ls.force_refactor || ls.factor_dofs != sys.num_dofs() || ls.factor_rattlers != sys.rattler() ||
+      ls.factor_stress != sys.load().stress_controlled)
+    return false;
+  if (ls.factor_system != &sys || ls.factor_elements.size() != elements.size()) return true;
+  int changes = 0;
+  for (size_t k = 0; k < elements.size(); ++k) changes += elements[k] != ls.factor_elements[k];
+  const int max_changes =
+      std::max(o.refactor_changes_min, static_cast<int>(o.refactor_changes_fraction * static_cast<double>(elements.size())));
+  return changes <= max_changes;
+}
+
+// The result of a sub-step whose shifted Hessian could not be factored: `unstable` (not
+// positive definite, naming the disk of the failed pivot) or `failure`.
+SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int iterations, SubstepResult res) {
+  const std::vector<int> disks = DisksOfColumns(sys, {fi.column});
+  res.status = fi.status == FactorStatus::kNotPositiveDefinite ? StepSummary::Status::kUnstable
+                                                               : StepSummary::Status::kFailure;
+  std::ostringstream os;
+  os << "the shifted frozen-threshold Hessian is not positive definite (" << fi.message << ")";
+  if (!disks.empty()) os << " at disk " << disks[0];
+  res.message = os.str();
+  res.iterations = iterations;
+  return res;
+}
+
+// Weak disks relaxed locally after the global step (RelaxDisk), with the thresholds at the
+// new iterate: stale ones would move the disks away from the Coulomb equilibrium that the
+// global step approaches. Leaves the exact evaluation at the new x in *ev.
+void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, const ResidualOptions& exact,
+                    const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
+  const std::vector<double> s = Thresholds(*ev, sys.reference().params.mu);
+  ResidualOptions local = exact;
+  local.thresholds = &s;
+  local.symmetric = true;
+  CpuTimer timer(&ls.cpu_relax);
+  const std::vector<std::vector<int>> of_disk = ContactsOfDisks(sys);
+  int local_iterations = 0;
+  for (int i : weak) local_iterations += RelaxDisk(sys, i, of_disk[i], local, o.kink_margin, o.max_displacement, x);
+  sys.Evaluate(x, exact, ev, nullptr);
+  if (o.verbosity >= 2)
+    std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
+                 local_iterations, Measure(sys, *ev, sys.reference().params.pressure).max);
+}
+
 }  // namespace
 
 SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
@@ -409,69 +499,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       const ContactEvaluation& ce = eh.contacts[k];
       elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
     }
-    const bool same_layout = ls.factor_valid && ls.factor_dofs == sys->num_dofs() &&
-                             ls.factor_rattlers == sys->rattler() && ls.factor_stress == sys->load().stress_controlled;
-    int element_changes = -1;  // unknown: another system
-    if (same_layout && ls.factor_system == sys.get() && ls.factor_elements.size() == elements.size()) {
-      element_changes = 0;
-      for (size_t k = 0; k < elements.size(); ++k) element_changes += elements[k] != ls.factor_elements[k];
-    }
-    const int max_changes = std::max(o.refactor_changes_min,
-                                     static_cast<int>(o.refactor_changes_fraction * static_cast<double>(elements.size())));
-    bool reuse = same_layout && !ls.force_refactor && element_changes <= max_changes;
-    // Factor H + Λ; a pivot that fails (a collective mechanism, or negative curvature beyond
-    // the floor) gets its disk's shift raised, a few times, before the tangent is called
-    // indefinite.
+    bool reuse = FactorReusable(ls, *sys, elements, o);
     FactorInfo fi;
-    auto factorize = [&] {
-     for (int attempt = 0;; ++attempt) {
-      {
-        CpuTimer timer(&ls.cpu_factor);
-        fi = ls.cholesky.Factorize(AddShift(h, shift));
-      }
-      ++ls.factorizations;
-      if (fi.ok() || fi.status != FactorStatus::kNotPositiveDefinite || attempt == 9) break;
-      const std::vector<int> disks = DisksOfColumns(*sys, {fi.column});
-      if (o.verbosity >= 2) std::fprintf(stderr, "    factorization failed at column %d (disk %d): shift raised\n",
-                                         fi.column, disks.empty() ? -1 : disks[0]);
-      if (fi.column < 0) break;
-      if (attempt < 4) {
-        // A local defect: the disk of the failed pivot.
-        const double level = o.shift_floor * std::pow(100.0, attempt + 1);
-        for (int i : disks) RaiseShift(*sys, i, level, &shift);
-        if (disks.empty()) shift.entries.emplace_back(fi.column, fi.column, level * reference.params.kn);
-      } else {
-        // A collective negative curvature (the geometric terms of many sliding contacts):
-        // a shift on every disk, growing tenfold, as a trust region would.
-        const double level = o.shift_floor * std::pow(10.0, attempt - 3);
-        for (int i = 0; i < reference.NumDisks(); ++i) RaiseShift(*sys, i, level, &shift);
-      }
-     }
-     ls.factor_valid = fi.ok();
-     ls.factor_dofs = sys->num_dofs();
-     ls.factor_rattlers = sys->rattler();
-     ls.factor_stress = sys->load().stress_controlled;
-     ls.factor_system = sys.get();
-     ls.factor_elements = elements;
-     ls.force_refactor = false;
-    };
-    if (reuse) {
-      ++ls.reuses;
-      fi.status = FactorStatus::kOk;
-    } else {
-      factorize();
-    }
-    if (!fi.ok()) {
-      const std::vector<int> disks = DisksOfColumns(*sys, {fi.column});
-      res.status = fi.status == FactorStatus::kNotPositiveDefinite ? StepSummary::Status::kUnstable
-                                                                   : StepSummary::Status::kFailure;
-      std::ostringstream os;
-      os << "the shifted frozen-threshold Hessian is not positive definite (" << fi.message << ")";
-      if (!disks.empty()) os << " at disk " << disks[0];
-      res.message = os.str();
-      res.iterations = it;
-      return res;
-    }
+    fi.status = FactorStatus::kOk;
+    if (!reuse) fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
+    if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
     const Eigen::VectorXd rhs = -ev.residual;
@@ -510,15 +542,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
         reuse = false;
-        factorize();
-        if (!fi.ok()) {
-          res.status = fi.status == FactorStatus::kNotPositiveDefinite ? StepSummary::Status::kUnstable
-                                                                       : StepSummary::Status::kFailure;
-          res.message = "the shifted frozen-threshold Hessian is not positive definite at refactorization (" +
-                        fi.message + ")";
-          res.iterations = it;
-          return res;
-        }
+        fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
+        if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         CpuTimer timer(&ls.cpu_krylov);
         krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
         ls.krylov_iterations += krylov;
@@ -583,7 +608,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
           CpuTimer timer(&ls.cpu_evaluate);
           sys->Evaluate(x + a * d, exact, &et, nullptr);
         }
-        ++ls.line_search_evaluations;
         if (Measure(*sys, et, pressure).merit <= (1 - 2e-4 * a) * merit0) {
           if (o.verbosity >= 2)
             std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
@@ -628,18 +652,13 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         }
         std::vector<int> ignored;
         shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
-        factorize();
+        fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
         ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
         Eigen::MatrixXd out;
         if (!fi.ok() || !ls.cholesky.Solve(rhs, &out)) break;
         d = out.col(0);
       }
-      if (!fi.ok()) {
-        res.status = StepSummary::Status::kUnstable;
-        res.message = "the shifted frozen-threshold Hessian is not positive definite (" + fi.message + ")";
-        res.iterations = it;
-        return res;
-      }
+      if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     }
     ++res.linear_solves;
     const double slope0 = ev.residual.dot(d);
@@ -658,7 +677,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       lsr = LineSearch(*sys, x, d, line, slope0, std::min(o.max_step, max_step), 12, &ev);
       if (stalled) sys->Evaluate(x + lsr.step * d, exact, &ev, nullptr);
     }
-    ls.line_search_evaluations += lsr.evaluations;
     if (o.verbosity >= 2)
       std::fprintf(stderr,
                    "    it %d: residual %.3e, sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
@@ -672,23 +690,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       return res;
     }
     x += lsr.step * d;
-    if (!weak.empty() && o.relax_floor > 0) {
-      // Weak disks relaxed locally after the global step (RelaxDisk).
-      // Thresholds at the new iterate: stale ones would move the disks away from the
-      // Coulomb equilibrium that the global step approaches.
-      const std::vector<double> s_new = Thresholds(ev, mu);
-      ResidualOptions local = exact;
-      local.thresholds = &s_new;
-      local.symmetric = true;
-      CpuTimer timer(&ls.cpu_relax);
-      const std::vector<std::vector<int>> of_disk = ContactsOfDisks(*sys);
-      int local_iterations = 0;
-      for (int i : weak) local_iterations += RelaxDisk(*sys, i, of_disk[i], local, o.kink_margin, o.max_displacement, x);
-      sys->Evaluate(x, exact, &ev, nullptr);
-      if (o.verbosity >= 2)
-        std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
-                     local_iterations, Measure(*sys, ev, pressure).max);
-    }
+    if (!weak.empty() && o.relax_floor > 0) RelaxWeakDisks(*sys, weak, exact, o, x, &ev, ls);
   }
   res.residual = res.history.back();
   if (!converged) {

@@ -45,10 +45,8 @@ struct VariationalSolvers {
   const void* factor_system = nullptr;
   std::vector<signed char> factor_elements;
   bool force_refactor = false;
-  int reuses = 0;
   int factorizations = 0;
   int krylov_iterations = 0;
-  int line_search_evaluations = 0;
   // CPU seconds of this thread by phase (profiling; docs/performance.md).
   double cpu_evaluate = 0, cpu_assemble = 0, cpu_factor = 0, cpu_krylov = 0, cpu_relax = 0;
 };
