@@ -288,6 +288,26 @@ TEST(ProbeCli, BothQuasistaticMethodsGiveTheSameTable) {
   EXPECT_LT(worst, 1e-6);
 }
 
+// Same inputs, same bits, whatever the heap layout: the output name's length and the
+// progress output change the allocations. (The variational sub-step once keyed its kept
+// factor by the system's address: a reused address changed the preconditioner, and the
+// same probe's table changed with the output name when run from another folder. These two
+// names did not happen to trigger it; the check guards the property, not that instance.)
+TEST(ProbeCli, TableDoesNotDependOnTheHeapLayout) {
+  const Files& f = StateFiles();
+  const std::string a = f.dir + "/h.csv", b = f.dir + "/heap_layout_" + std::string(60, 'x') + ".csv";
+  const std::string args = "probe " + f.good + " --set outofplane --base 0.02 --amplitudes 1:10";
+  ASSERT_EQ(RunCli(args + " --quiet -o " + a).exit_code, 0);
+  ASSERT_EQ(RunCli(args + " -o " + b).exit_code, 0);
+  const std::vector<ProbeRecord> ra = ReadProbeTable(a), rb = ReadProbeTable(b);
+  ASSERT_EQ(ra.size(), rb.size());
+  for (size_t k = 0; k < ra.size(); ++k) {
+    EXPECT_EQ(ra[k].status, rb[k].status) << k;
+    EXPECT_EQ(ra[k].iterations, rb[k].iterations) << k;
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(ra[k].deps[c], rb[k].deps[c]) << k;  // bit for bit
+  }
+}
+
 // A DEM budget far too small: the first amplitude of every direction fails. The table is
 // written with the status, the strains are NaN, later amplitudes "not_reached", exit code 1.
 TEST(ProbeCli, FailedDirectionIsRecordedAndExitsOne) {

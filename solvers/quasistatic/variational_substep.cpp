@@ -318,8 +318,9 @@ LineSearchResult LineSearch(const ResidualSystem& sys, const Eigen::VectorXd& x,
 // disk's shift raised, ×100 up to 4 times; then every disk's, tenfold up to 6 times (a
 // collective negative curvature, e.g. the geometric terms of many sliding contacts, as a
 // trust region would), before the Hessian is called indefinite.
-FactorInfo FactorShiftedHessian(const ResidualSystem& sys, const SparseMatrix& h, const std::vector<signed char>& elements,
-                                const QuasistaticOptions& o, Shift* shift, VariationalSolvers& ls) {
+FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_id, const SparseMatrix& h,
+                                const std::vector<signed char>& elements, const QuasistaticOptions& o, Shift* shift,
+                                VariationalSolvers& ls) {
   const State& ref = sys.reference();
   FactorInfo fi;
   for (int attempt = 0;; ++attempt) {
@@ -347,7 +348,7 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, const SparseMatrix& h
   ls.factor_dofs = sys.num_dofs();
   ls.factor_rattlers = sys.rattler();
   ls.factor_stress = sys.load().stress_controlled;
-  ls.factor_system = &sys;
+  ls.factor_system = system_id;
   ls.factor_elements = elements;
   ls.force_refactor = false;
   return fi;
@@ -357,12 +358,12 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, const SparseMatrix& h
 // computed for, at most max(refactor_changes_min, refactor_changes_fraction × contacts)
 // contact elements changed. A factor of another system of the same layout (the next
 // sub-step's) is kept too: it only preconditions GMRES, which refactors when it fails.
-bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, const std::vector<signed char>& elements,
-                    const QuasistaticOptions& o) {
+bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std::uint64_t system_id,
+                    const std::vector<signed char>& elements, const QuasistaticOptions& o) {
   if (!ls.factor_valid || ls.force_refactor || ls.factor_dofs != sys.num_dofs() || ls.factor_rattlers != sys.rattler() ||
       ls.factor_stress != sys.load().stress_controlled)
     return false;
-  if (ls.factor_system != &sys || ls.factor_elements.size() != elements.size()) return true;
+  if (ls.factor_system != system_id || ls.factor_elements.size() != elements.size()) return true;
   int changes = 0;
   for (size_t k = 0; k < elements.size(); ++k) changes += elements[k] != ls.factor_elements[k];
   const int max_changes =
@@ -418,6 +419,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   Builder builder(reference, load, rattler_in);
   std::unique_ptr<ResidualSystem> sys = builder.Build();
   if (AddNearPairs(*sys, o.contact_skin, builder) > 0) sys = builder.Build();
+  std::uint64_t system_id = ++ls.systems_built;
   Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
   Evaluation ev;
   sys->Evaluate(x, exact, &ev, nullptr);
@@ -431,6 +433,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     auto next = builder.Build();
     x = MapUnknowns(*sys, x, *next);
     sys = std::move(next);
+    system_id = ++ls.systems_built;
     sys->Evaluate(x, exact, &ev, nullptr);
   };
   int structural_changes = 0;
@@ -499,10 +502,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       const ContactEvaluation& ce = eh.contacts[k];
       elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
     }
-    bool reuse = FactorReusable(ls, *sys, elements, o);
+    bool reuse = FactorReusable(ls, *sys, system_id, elements, o);
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
-    if (!reuse) fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
+    if (!reuse) fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
     if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
@@ -542,7 +545,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
         reuse = false;
-        fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
+        fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         CpuTimer timer(&ls.cpu_krylov);
         krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
@@ -652,7 +655,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         }
         std::vector<int> ignored;
         shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
-        fi = FactorShiftedHessian(*sys, h, elements, o, &shift, ls);
+        fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
         Eigen::MatrixXd out;
         if (!fi.ok() || !ls.cholesky.Solve(rhs, &out)) break;

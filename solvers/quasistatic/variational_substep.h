@@ -22,6 +22,7 @@
 // system (their zero-curvature directions are shifted), so no disk is taken out.
 #pragma once
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include "solvers/quasistatic/quasistatic_solver.h"
@@ -42,7 +43,10 @@ struct VariationalSolvers {
   std::vector<bool> factor_rattlers;
   std::array<bool, 3> factor_stress{false, false, false};
   int factor_dofs = 0;
-  const void* factor_system = nullptr;
+  // The system (numbered per construction: an address could be reused by the next one and
+  // make the choice depend on the heap layout) the factor was computed for.
+  std::uint64_t systems_built = 0;
+  std::uint64_t factor_system = 0;
   std::vector<signed char> factor_elements;
   bool force_refactor = false;
   int factorizations = 0;
