@@ -30,6 +30,17 @@ const std::array<Mat2, 3>& Basis() {
   return m;
 }
 
+// db/dq of a branch vector b = (I − E)·b_ref + u_j − u_i over q = (u_i, Δθ_i, u_j, Δθ_j, ε⃗):
+// −I on u_i, +I on u_j, −M_a·branch on ε_a (branch = b_ref for the exact derivative; the
+// material tangent uses the current b, so that it is symmetric at any configuration).
+Mat29 BranchDerivative(const std::array<Mat2, 3>& basis, const Vec2& branch) {
+  Mat29 db = Mat29::Zero();
+  db.block<2, 2>(0, 0) = -Mat2::Identity();
+  db.block<2, 2>(0, 3) = Mat2::Identity();
+  for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * branch;
+  return db;
+}
+
 // det(I − E) and its gradient with respect to ε⃗.
 double DetDeformation(const Vec3& e, Vec3* grad) {
   if (grad) *grad = Vec3(-(1 - e[1]), -(1 - e[0]), -e[2]);
@@ -189,10 +200,7 @@ void ResidualSystem::EvaluateContact(size_t ci, const DiskMotion& mi, const Disk
     out->force = Vec2::Zero();
     out->branch = b;
     out->rows.setZero();
-    Mat29 db = Mat29::Zero();
-    db.block<2, 2>(0, 0) = -Mat2::Identity();
-    db.block<2, 2>(0, 3) = Mat2::Identity();
-    for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
+    const Mat29 db = BranchDerivative(basis, geometric ? c.branch_ref : b);
     const Mat29 df = g.n * Row9(-p.kn * g.n.transpose() * db);
     Mat99& jl = out->block;
     jl.setZero();
@@ -240,12 +248,7 @@ void ResidualSystem::EvaluateContact(size_t ci, const DiskMotion& mi, const Disk
   for (int a = 0; a < 3; ++a) r_local[6 + a] = f.dot(basis[a] * b);
   if (!jacobian) return;
 
-  // db/dq: −I on u_i, +I on u_j, −M_a·b_ref on ε_a (the material tangent uses −M_a·b so
-  // that it is symmetric at any configuration).
-  Mat29 db = Mat29::Zero();
-  db.block<2, 2>(0, 0) = -Mat2::Identity();
-  db.block<2, 2>(0, 3) = Mat2::Identity();
-  for (int a = 0; a < 3; ++a) db.col(6 + a) = -basis[a] * (geometric ? c.branch_ref : b);
+  const Mat29 db = BranchDerivative(basis, geometric ? c.branch_ref : b);
   Row9 drho = Row9::Zero();
   drho[2] = ri;
   drho[5] = rj;
