@@ -92,6 +92,11 @@ target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} sui
 file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(granprobe ${GRANPROBE_CLI_SOURCES})
 target_link_libraries(granprobe PRIVATE granprobe_lib CLI11::CLI11)
+# CHOLMOD's OpenMP loops (a fixed team of 4) serialized by the CLI (src/cli/main.cpp).
+find_package(OpenMP COMPONENTS CXX)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(granprobe PRIVATE OpenMP::OpenMP_CXX)
+endif()
 target_compile_definitions(granprobe PRIVATE GRANPROBE_PLOTS_DIR="${PROJECT_SOURCE_DIR}/validation/plots")
 endif()
 

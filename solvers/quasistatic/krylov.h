@@ -9,12 +9,18 @@
 
 namespace granprobe::quasistatic {
 
+// The Krylov basis and Hessenberg matrix of Gmres, kept between calls (no allocation).
+struct GmresWorkspace {
+  Eigen::MatrixXd v, z, h;
+  Eigen::VectorXd cs, sn, g, zk, av, vk;
+};
+
 // Right-preconditioned GMRES (no restart) on W·A·dx = W·b, W = diag(w): the residual is
 // measured in the weighted norm of the Newton residual (stress rows scaled by 1/A).
 // `precond` applies M⁻¹ ≈ A⁻¹. Returns the iterations; *converged if |W(b − A dx)| ≤ tol·|W b|.
 template <class Precond>
 inline int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& w, const Precond& precond, double tol,
-          int max_it, Eigen::VectorXd* x, bool* converged) {
+          int max_it, Eigen::VectorXd* x, bool* converged, GmresWorkspace* workspace = nullptr) {
   const int n = static_cast<int>(b.size());
   *converged = false;
   x->setZero(n);
@@ -24,18 +30,30 @@ inline int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::V
     *converged = beta == 0;
     return 0;
   }
-  Eigen::MatrixXd v(n, max_it + 1), z(n, max_it);
-  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(max_it + 1, max_it);
-  Eigen::VectorXd cs = Eigen::VectorXd::Zero(max_it), sn = Eigen::VectorXd::Zero(max_it);
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(max_it + 1);
+  GmresWorkspace local;
+  GmresWorkspace& ws = workspace ? *workspace : local;
+  if (ws.v.rows() != n || ws.v.cols() != max_it + 1) ws.v.resize(n, max_it + 1), ws.z.resize(n, max_it);
+  Eigen::MatrixXd& v = ws.v;
+  Eigen::MatrixXd& z = ws.z;
+  Eigen::MatrixXd& h = ws.h;
+  h.setZero(max_it + 1, max_it);
+  Eigen::VectorXd& cs = ws.cs;
+  Eigen::VectorXd& sn = ws.sn;
+  Eigen::VectorXd& g = ws.g;
+  cs.setZero(max_it);
+  sn.setZero(max_it);
+  g.setZero(max_it + 1);
   v.col(0) = wb / beta;
   g[0] = beta;
   int k = 0;
-  Eigen::VectorXd zk, av;
+  Eigen::VectorXd& zk = ws.zk;
+  Eigen::VectorXd& av = ws.av;
   for (; k < max_it; ++k) {
-    if (!precond(Eigen::VectorXd(v.col(k).cwiseQuotient(w)), &zk) || !zk.allFinite()) break;
+    ws.vk = v.col(k).cwiseQuotient(w);
+    if (!precond(ws.vk, &zk) || !zk.allFinite()) break;
     z.col(k) = zk;
-    av = w.cwiseProduct(a * zk);
+    av.noalias() = a * zk;
+    av.array() *= w.array();
     for (int i = 0; i <= k; ++i) {  // modified Gram–Schmidt
       h(i, k) = v.col(i).dot(av);
       av -= h(i, k) * v.col(i);

@@ -276,9 +276,10 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     if (rattler_out) *rattler_out = rattler;
   }
   if (o.verbosity >= 1 && o.method == SubstepMethod::kVariational)
-    std::fprintf(stderr, "  step cpu so far: evaluate %.3f, assemble %.3f, factor %.3f, krylov %.3f, relax %.3f s\n",
-                 variational.cpu_evaluate, variational.cpu_assemble, variational.cpu_factor, variational.cpu_krylov,
-                 variational.cpu_relax);
+    std::fprintf(stderr,
+                 "  step cpu so far: evaluate %.3f, assemble %.3f, factor %.3f (%d), krylov %.3f (%d), relax %.3f s\n",
+                 variational.cpu_evaluate, variational.cpu_assemble, variational.cpu_factor, variational.factorizations,
+                 variational.cpu_krylov, variational.krylov_iterations, variational.cpu_relax);
   s.factorizations = solvers.factorizations + variational.factorizations - factorizations0;
   s.krylov_iterations = solvers.krylov_iterations + variational.krylov_iterations - krylov0;
   s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses() - analyses0;

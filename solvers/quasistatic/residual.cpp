@@ -132,33 +132,79 @@ Vec2 ResidualSystem::Branch(const Eigen::VectorXd& x, const ResidualContact& c) 
 
 const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
   if (pattern_ && pattern_->num_contacts == contacts_.size()) return *pattern_;
+  // Built column by column (the dofs are numbered disk by disk, the strain dofs last, so a
+  // column's rows are in order when its disks are): a disk's dof column holds the dofs of the
+  // disk and of its neighbours, then the strain dofs; a strain column every dof of a disk
+  // with a contact, then the strain dofs. Every diagonal entry is present.
   auto pat = std::make_shared<Pattern>();
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(contacts_.size() * 81 + 9);
+  const int n_disks = reference_.NumDisks();
+  std::vector<int> strain_dofs;
+  for (int a = 0; a < 3; ++a)
+    if (strain_dof_[a] >= 0) strain_dofs.push_back(strain_dof_[a]);
+  std::vector<std::vector<int>> neighbours(n_disks);
+  for (const ResidualContact& c : contacts_) {
+    neighbours[c.i].push_back(c.j);
+    neighbours[c.j].push_back(c.i);
+  }
+  std::vector<char> in_contact(n_disks, 0);
+  for (int i = 0; i < n_disks; ++i) {
+    auto& nb = neighbours[i];
+    if (nb.empty()) continue;
+    in_contact[i] = 1;
+    nb.push_back(i);
+    std::sort(nb.begin(), nb.end());
+    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+  }
+  std::vector<int> outer(num_dofs_ + 1, 0), inner;
+  inner.reserve(contacts_.size() * 40 + 4 * num_dofs_);
+  auto append_disk_dofs = [&](int j) {
+    for (int c = 0; c < 3; ++c)
+      if (DiskDof(j, c) >= 0) inner.push_back(DiskDof(j, c));
+  };
+  int col = 0;
+  for (int i = 0; i < n_disks; ++i)
+    for (int c = 0; c < 3; ++c) {
+      const int dof = DiskDof(i, c);
+      if (dof < 0) continue;
+      Require(dof == col, "ResidualSystem::FixedPattern: the disk dofs are not numbered in order");
+      if (in_contact[i]) {
+        for (int j : neighbours[i]) append_disk_dofs(j);
+        inner.insert(inner.end(), strain_dofs.begin(), strain_dofs.end());
+      } else {
+        inner.push_back(dof);
+      }
+      outer[++col] = static_cast<int>(inner.size());
+    }
+  const size_t strain_start = inner.size();
+  std::vector<int> strain_position(num_disk_dofs_, -1);  // a disk dof's row within a strain column
+  for (int i = 0; i < n_disks; ++i)
+    if (in_contact[i]) append_disk_dofs(i);
+  for (size_t k = strain_start; k < inner.size(); ++k) strain_position[inner[k]] = static_cast<int>(k - strain_start);
+  const int strain_rows_disks = static_cast<int>(inner.size() - strain_start);
+  for (size_t a = 0; a < strain_dofs.size(); ++a) {
+    if (a > 0) inner.insert(inner.end(), inner.begin() + strain_start, inner.begin() + strain_start + strain_rows_disks);
+    inner.insert(inner.end(), strain_dofs.begin(), strain_dofs.end());
+    outer[++col] = static_cast<int>(inner.size());
+  }
+  Require(col == num_dofs_, "ResidualSystem::FixedPattern: the strain dofs do not follow the disk dofs");
+  const std::vector<double> zeros(inner.size(), 0.0);
+  pat->matrix = Eigen::Map<const SparseMatrix>(num_dofs_, num_dofs_, static_cast<Eigen::Index>(inner.size()),
+                                               outer.data(), inner.data(), zeros.data());
+  // The position of (row, col) in the value array.
+  auto slot = [&](int row, int column) {
+    if (column >= num_disk_dofs_) {
+      const int base = outer[column];
+      if (row < num_disk_dofs_) return base + strain_position[row];
+      return base + strain_rows_disks +
+             static_cast<int>(std::find(strain_dofs.begin(), strain_dofs.end(), row) - strain_dofs.begin());
+    }
+    const int* lo = inner.data() + outer[column];
+    const int* hi = inner.data() + outer[column + 1];
+    return static_cast<int>(std::lower_bound(lo, hi, row) - inner.data());
+  };
   auto dofs_of = [&](const ResidualContact& c) {
     return std::array<int, 9>{DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
                               DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
-  };
-  for (const ResidualContact& c : contacts_) {
-    const auto dofs = dofs_of(c);
-    for (int q = 0; q < 9; ++q)
-      for (int s = 0; s < 9; ++s)
-        if (dofs[q] >= 0 && dofs[s] >= 0) triplets.emplace_back(dofs[q], dofs[s], 1.0);
-  }
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b)
-      if (strain_dof_[a] >= 0 && strain_dof_[b] >= 0) triplets.emplace_back(strain_dof_[a], strain_dof_[b], 1.0);
-  for (int k = 0; k < num_dofs_; ++k) triplets.emplace_back(k, k, 1.0);  // the whole diagonal
-  pat->matrix.resize(num_dofs_, num_dofs_);
-  pat->matrix.setFromTriplets(triplets.begin(), triplets.end());
-  pat->matrix.makeCompressed();
-  const int* outer = pat->matrix.outerIndexPtr();
-  const int* inner = pat->matrix.innerIndexPtr();
-  auto slot = [&](int row, int col) {
-    const int* lo = inner + outer[col];
-    const int* hi = inner + outer[col + 1];
-    const int* it = std::lower_bound(lo, hi, row);
-    return static_cast<int>(it - inner);
   };
   pat->slots.assign(contacts_.size() * 81, -1);
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
@@ -171,7 +217,6 @@ const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b)
       if (strain_dof_[a] >= 0 && strain_dof_[b] >= 0) pat->strain_slots[3 * a + b] = slot(strain_dof_[a], strain_dof_[b]);
-  std::fill_n(pat->matrix.valuePtr(), pat->matrix.nonZeros(), 0.0);
   pat->num_contacts = contacts_.size();
   pattern_ = std::move(pat);
   return *pattern_;
@@ -299,7 +344,16 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   const Pattern* pat = fixed ? &FixedPattern() : nullptr;
   double* values = nullptr;
   if (fixed) {
-    *jacobian = pat->matrix;  // zeros in the fixed pattern
+    // Zeros in the fixed pattern; a Jacobian that already has it keeps its storage.
+    const SparseMatrix& m = pat->matrix;
+    const bool same = jacobian->isCompressed() && jacobian->rows() == m.rows() && jacobian->cols() == m.cols() &&
+                      jacobian->nonZeros() == m.nonZeros() &&
+                      std::equal(m.outerIndexPtr(), m.outerIndexPtr() + m.cols() + 1, jacobian->outerIndexPtr()) &&
+                      std::equal(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros(), jacobian->innerIndexPtr());
+    if (same)
+      std::fill_n(jacobian->valuePtr(), jacobian->nonZeros(), 0.0);
+    else
+      *jacobian = m;
     values = jacobian->valuePtr();
   }
   std::vector<Eigen::Triplet<double>> triplets;

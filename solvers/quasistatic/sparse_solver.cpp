@@ -76,6 +76,10 @@ struct CholeskySolver::Impl {
   cholmod_factor* factor = nullptr;
   Pattern pattern;
   bool valid = false;
+  // SolveVector's solution and workspace (cholmod_solve2 reuses them).
+  cholmod_dense* x = nullptr;
+  cholmod_dense* y = nullptr;
+  cholmod_dense* e = nullptr;
   explicit Impl(Ordering ordering) {
     cholmod_start(&common);
     if (ordering != Ordering::kDefault) {
@@ -92,6 +96,8 @@ struct CholeskySolver::Impl {
   }
   ~Impl() {
     if (factor) cholmod_free_factor(&factor, &common);
+    for (cholmod_dense** d : {&x, &y, &e})
+      if (*d) cholmod_free_dense(d, &common);
     cholmod_finish(&common);
   }
 };
@@ -163,6 +169,25 @@ bool CholeskySolver::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const {
   x->resize(b.rows(), b.cols());
   std::copy_n(static_cast<const double*>(sol->x), b.size(), x->data());
   cholmod_free_dense(&sol, &m.common);
+  return true;
+}
+
+bool CholeskySolver::SolveVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
+  const Impl& mc = *impl_;
+  if (!mc.valid || b.size() != static_cast<Eigen::Index>(mc.factor->n)) return false;
+  Impl& m = const_cast<Impl&>(mc);
+  cholmod_dense rhs{};
+  rhs.nrow = b.size();
+  rhs.ncol = 1;
+  rhs.nzmax = b.size();
+  rhs.d = b.size();
+  rhs.x = const_cast<double*>(b.data());
+  rhs.z = nullptr;
+  rhs.xtype = CHOLMOD_REAL;
+  rhs.dtype = CHOLMOD_DOUBLE;
+  if (!cholmod_solve2(CHOLMOD_A, m.factor, &rhs, nullptr, &m.x, nullptr, &m.y, &m.e, &m.common) || !m.x) return false;
+  x->resize(b.size());
+  std::copy_n(static_cast<const double*>(m.x->x), b.size(), x->data());
   return true;
 }
 

@@ -52,6 +52,9 @@ class CholeskySolver {
   FactorInfo Factorize(const SparseMatrix& a);
   // Solves A·X = B (B: n×m). Returns false if there is no valid factorization.
   bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const;
+  // The same for one right-hand side, with CHOLMOD's solution and workspace kept between
+  // calls (no allocation: the preconditioner of a Krylov iteration).
+  bool SolveVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) const;
 
   int analyses() const { return analyses_; }  // number of symbolic analyses so far
   std::size_t factor_nonzeros() const;       // nnz(L) of the current factor

@@ -126,8 +126,13 @@ void RaiseShift(const ResidualSystem& sys, int i, double level, Shift* shift) {
                                   level * ref.params.kn * (c == 2 ? ref.radius[i] * ref.radius[i] : 1.0));
 }
 
+// Adds the shift into m (its pattern has every diagonal and each disk's block).
+void AddShiftInPlace(const Shift& shift, SparseMatrix* m) {
+  for (const auto& t : shift.entries) m->coeffRef(t.row(), t.col()) += t.value();
+}
+
 SparseMatrix AddShift(SparseMatrix m, const Shift& shift) {
-  for (const auto& t : shift.entries) m.coeffRef(t.row(), t.col()) += t.value();
+  AddShiftInPlace(shift, &m);
   return m;
 }
 
@@ -510,12 +515,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
     const Eigen::VectorXd rhs = -ev.residual;
-    auto precond = [&ls](const Eigen::VectorXd& v, Eigen::VectorXd* z) {
-      Eigen::MatrixXd out;
-      const bool ok = ls.cholesky.Solve(v, &out);
-      if (ok) *z = out.col(0);
-      return ok;
-    };
+    auto precond = [&ls](const Eigen::VectorXd& v, Eigen::VectorXd* z) { return ls.cholesky.SolveVector(v, z); };
     Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
     for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
     Eigen::VectorXd d;
@@ -526,7 +526,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       // rotation column in J (its moment changes only through normal forces), and its
       // rotation is then arbitrary to first order; the shift keeps it at the size of the
       // frozen-threshold step instead of letting GMRES make it large.
-      const SparseMatrix js = AddShift(jac, shift);
+      AddShiftInPlace(shift, &jac);
+      const SparseMatrix& js = jac;
       // Inexact Newton (Eisenstat–Walker, choice 2): η = 0.9·(|r_k|/|r_k−1|)², safeguarded,
       // in [0.1·tol/|r|, 0.1] — no more accuracy than the last step to tol needs.
       double eta = 0.1;
@@ -539,7 +540,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       prev_eta = eta;
       {
         CpuTimer timer(&ls.cpu_krylov);
-        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
+        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok, &ls.gmres);
       }
       ls.krylov_iterations += krylov;
       if (!gmres_ok && reuse) {
@@ -548,7 +549,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         CpuTimer timer(&ls.cpu_krylov);
-        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok);
+        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok, &ls.gmres);
         ls.krylov_iterations += krylov;
       }
       if (!gmres_ok) ls.force_refactor = true;
@@ -568,11 +569,12 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
             CpuTimer timer(&ls.cpu_assemble);
             sys->Evaluate(x, tangent, &eh, &jac);
           }
-          const SparseMatrix js2 = AddShift(jac, shift);
+          AddShiftInPlace(shift, &jac);
+          const SparseMatrix& js2 = jac;
           Eigen::VectorXd d2;
           bool ok2 = false;
           CpuTimer timer(&ls.cpu_krylov);
-          krylov = Gmres(js2, rhs, weights, precond, eta, o.max_krylov_iterations, &d2, &ok2);
+          krylov = Gmres(js2, rhs, weights, precond, eta, o.max_krylov_iterations, &d2, &ok2, &ls.gmres);
           ls.krylov_iterations += krylov;
           if (!ok2) break;
           d = d2;

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "solvers/quasistatic/quasistatic_solver.h"
+#include "solvers/quasistatic/krylov.h"
 #include "solvers/quasistatic/sparse_solver.h"
 #include "solvers/quasistatic/topology.h"
 
@@ -35,6 +36,7 @@ namespace granprobe::quasistatic {
 // the pattern holds) and the work counters.
 struct VariationalSolvers {
   CholeskySolver cholesky;
+  GmresWorkspace gmres;  // kept between solves
   // What the factor belongs to: the dof layout (rattler set, stress-controlled components),
   // and within the system it was computed for, each contact's element (open, sticking,
   // sliding, stiff side) and the shifts. A factor of the same layout is kept as long as few

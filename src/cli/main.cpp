@@ -2,6 +2,9 @@
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include "src/cli/commands.h"
 #include "src/cli/common.h"
@@ -9,6 +12,12 @@
 
 int main(int argc, char** argv) {
   using namespace granprobe;
+#ifdef _OPENMP
+  // CHOLMOD runs some loops of its factorization on a team of 4 OpenMP threads, whatever the
+  // cores: on a loaded 2-core machine they wait on each other, and a campaign already runs one
+  // process per core. No active parallel levels: every region runs on the calling thread.
+  omp_set_max_active_levels(0);
+#endif
   CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
   app.require_subcommand(1);
   app.set_version_flag("--version", GRANPROBE_VERSION);
