@@ -332,6 +332,11 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   o = QuasistaticOptions{};
   o.armijo = 0.7;
   EXPECT_THROW(o.Validate(), InputError);
+  o = QuasistaticOptions{};
+  o.refactor_krylov_iterations = o.max_krylov_iterations + 1;  // would never trigger
+  EXPECT_THROW(o.Validate(), InputError);
+  o.refactor_krylov_iterations = 0;
+  EXPECT_THROW(o.Validate(), InputError);
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);

@@ -130,9 +130,13 @@ struct QuasistaticOptions {
   double newton_length_ratio = 1e4;
   // The factor of the frozen-threshold Hessian is kept (GMRES preconditioned by it) while at
   // most max(refactor_changes_min, refactor_changes_fraction × contacts) contact elements
-  // changed since it was computed and GMRES converges with it.
+  // changed since it was computed and GMRES converges with it in at most
+  // refactor_krylov_iterations (then the next iteration refactors: a stale preconditioner
+  // costs more GMRES iterations than a factorization, and its unconverged directions cost
+  // Newton iterations).
   int refactor_changes_min = 50;
   double refactor_changes_fraction = 0.05;
+  int refactor_krylov_iterations = 20;  // in [1, max_krylov_iterations]
   InputPolicy input_policy = InputPolicy::kPolish;
   double max_input_residual = 1e-2;  // kPolish accepts inputs up to this residual (≥ tol)
   bool keep_states = true;       // FollowStressPath: keep the state of each record

@@ -74,6 +74,8 @@ void QuasistaticOptions::Validate() const {
   Require(retry_watchdog_after >= 1, Field("retry_watchdog_after", retry_watchdog_after, "must be >= 1"));
   Require(max_krylov_iterations >= 1 && max_krylov_iterations <= 500,
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
+  Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
+          Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
   Require(armijo > 0 && armijo < 0.5, Field("armijo", armijo, "must be in (0, 0.5)"));
   Require(std::isfinite(neighbor_skin) && neighbor_skin > 0, Field("neighbor_skin", neighbor_skin, "must be > 0"));
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));

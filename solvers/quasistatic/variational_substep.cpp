@@ -362,7 +362,8 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_
 // The kept factor serves this iteration: the same dof layout and, within the system it was
 // computed for, at most max(refactor_changes_min, refactor_changes_fraction × contacts)
 // contact elements changed. A factor of another system of the same layout (the next
-// sub-step's) is kept too: it only preconditions GMRES, which refactors when it fails.
+// sub-step's) is kept too: it only preconditions GMRES, which refactors when it fails or
+// needs more than refactor_krylov_iterations.
 bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std::uint64_t system_id,
                     const std::vector<signed char>& elements, const QuasistaticOptions& o) {
   if (!ls.factor_valid || ls.force_refactor || ls.factor_dofs != sys.num_dofs() || ls.factor_rattlers != sys.rattler() ||
@@ -552,7 +553,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok, &ls.gmres);
         ls.krylov_iterations += krylov;
       }
-      if (!gmres_ok) ls.force_refactor = true;
+      if (!gmres_ok || krylov > o.refactor_krylov_iterations) ls.force_refactor = true;
       // Stalled Newton (the max residual no better than 0.9 of its value 4 iterations back):
       // contacts near a kink cycle between their elements, each step overshooting into the
       // other side. A contact that slides at x but sticks at x + d takes the sticking element
