@@ -28,44 +28,9 @@ QuasistaticOptions Options(double tol) {
   return o;
 }
 
-// Max over the input's non-rattlers of |u_newton − u_ipopt| (mean translation removed) and
-// max |u_newton|, displacements by minimum image from the input.
-struct DisplacementComparison {
-  double max_diff = 0, max_disp = 0;
-};
-
-// Real-space displacement of disk i from `in` to `out` (nearest periodic image).
-Vec2 Displacement(const State& in, const State& out, int i) {
-  const Vec2 ds = out.s[i] - in.s[i];
-  const Vec2 s = out.s[i] - Vec2(std::round(ds[0]), std::round(ds[1]));
-  return out.cell.h() * s - in.cell.h() * in.s[i];
-}
-
-DisplacementComparison CompareDisplacements(const State& in, const State& a, const State& b) {
-  const std::vector<bool> rattler = FindRattlers(in);
-  std::vector<Vec2> ua, ub;
-  Vec2 mean_a = Vec2::Zero(), mean_b = Vec2::Zero();
-  for (int i = 0; i < in.NumDisks(); ++i) {
-    if (rattler[i]) continue;
-    const Vec2 da = Displacement(in, a, i), db = Displacement(in, b, i);
-    ua.push_back(da);
-    ub.push_back(db);
-    mean_a += da;
-    mean_b += db;
-  }
-  mean_a /= ua.size();
-  mean_b /= ub.size();
-  DisplacementComparison c;
-  for (size_t k = 0; k < ua.size(); ++k) {
-    c.max_diff = std::max(c.max_diff, ((ua[k] - mean_a) - (ub[k] - mean_b)).norm());
-    c.max_disp = std::max(c.max_disp, (ua[k] - mean_a).norm());
-  }
-  return c;
-}
-
 void ExpectAgreement(const State& in, const StepResult& newton, const StepResult& ipopt, double bound) {
   const double de = (newton.strain - ipopt.strain).norm() / newton.strain.norm();
-  const DisplacementComparison d = CompareDisplacements(in, newton.state, ipopt.state);
+  const testing::DisplacementComparison d = testing::CompareDisplacements(in, newton.state, ipopt.state);
   std::printf("  deps newton (%.12g %.12g %.12g)\n  deps ipopt  (%.12g %.12g %.12g)\n", newton.strain[0],
               newton.strain[1], newton.strain[2], ipopt.strain[0], ipopt.strain[1], ipopt.strain[2]);
   std::printf("  relative |deps difference| %.3g; displacements: max diff %.3g of max %.3g (relative %.3g); "

@@ -1,5 +1,6 @@
 #include "tests/test_util.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <cstring>
 
 #include "src/model/contacts.h"
+#include "src/model/observables.h"
 #include "src/protocols/random_gas.h"
 
 namespace granprobe::testing {
@@ -187,6 +189,38 @@ std::string DifferentBits(const State& a, const State& b) {
     extra = ia->first == ib->first && SameBytes(ia->second, ib->second);
   check(extra, "extra");
   return d;
+}
+
+
+namespace {
+// Real-space displacement of disk i from `in` to `out` (nearest periodic image).
+Vec2 Displacement(const State& in, const State& out, int i) {
+  const Vec2 ds = out.s[i] - in.s[i];
+  const Vec2 s = out.s[i] - Vec2(std::round(ds[0]), std::round(ds[1]));
+  return out.cell.h() * s - in.cell.h() * in.s[i];
+}
+}  // namespace
+
+DisplacementComparison CompareDisplacements(const State& in, const State& a, const State& b) {
+  const std::vector<bool> rattler = FindRattlers(in);
+  std::vector<Vec2> ua, ub;
+  Vec2 mean_a = Vec2::Zero(), mean_b = Vec2::Zero();
+  for (int i = 0; i < in.NumDisks(); ++i) {
+    if (rattler[i]) continue;
+    const Vec2 da = Displacement(in, a, i), db = Displacement(in, b, i);
+    ua.push_back(da);
+    ub.push_back(db);
+    mean_a += da;
+    mean_b += db;
+  }
+  mean_a /= static_cast<double>(ua.size());
+  mean_b /= static_cast<double>(ub.size());
+  DisplacementComparison c;
+  for (size_t k = 0; k < ua.size(); ++k) {
+    c.max_diff = std::max(c.max_diff, ((ua[k] - mean_a) - (ub[k] - mean_b)).norm());
+    c.max_disp = std::max(c.max_disp, (ua[k] - mean_a).norm());
+  }
+  return c;
 }
 
 }  // namespace granprobe::testing

@@ -47,4 +47,11 @@ void SetDatasetElement(const std::string& path, const std::string& dataset, std:
 // excepted), else the first fields that differ.
 std::string DifferentBits(const State& a, const State& b);
 
+// Max over the input's non-rattlers of |u_a − u_b| (each with its mean translation removed)
+// and max |u_a|, displacements from `in` by nearest periodic image.
+struct DisplacementComparison {
+  double max_diff = 0, max_disp = 0;
+};
+DisplacementComparison CompareDisplacements(const State& in, const State& a, const State& b);
+
 }  // namespace granprobe::testing

@@ -11,9 +11,11 @@
 
 #include <gtest/gtest.h>
 
+#include "solvers/quasistatic/ipopt_step_nlp.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "solvers/quasistatic/residual.h"
 #include "solvers/quasistatic/topology.h"
+#include "solvers/quasistatic/variational_substep.h"
 #include "src/model/contact_law.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
@@ -109,7 +111,7 @@ Configuration MakeConfiguration() {
   const Parameters& p = st.params;
   StepLoad load;
   load.stress_controlled = {true, false, true};
-  load.stress_target = StressVec3(st) + Vec3(0.02, 0.0, -0.01);
+  load.stress_target = StressVec3(st) + Vec3(-0.02, 0.03, 0.008);
   load.strain = Vec3(0.0, 1e-3, 0.0);
   Builder builder(st, load, FindRattlers(st));
   Configuration out;
@@ -257,6 +259,56 @@ TEST(IncrementalPotential, HessianIsTheSymmetricPartOfTheFrozenTangent) {
   std::printf("  bound on |H - Hess(Pi)|: %.3e\n", bound);
   EXPECT_LT(pi_err, bound);
   EXPECT_GT(asym, 10 * hess_err);
+}
+
+// The frozen-threshold sub-step — the convex problem of each variational iteration, the
+// thresholds s_c = μF_N of the start kept — against Ipopt on the same problem (slip
+// variables, the cone |F_T| ≤ s_c, the complementarity gap as objective): the same
+// equilibrium to 10⁻⁸.
+TEST(IncrementalPotential, FrozenThresholdSubstepMatchesIpopt) {
+  const State& st = testing::QsPacking();
+  const std::vector<bool> rattler = FindRattlers(st);
+  StepLoad load;
+  load.stress_controlled = {true, true, true};
+  load.stress_target = StressVec3(st) + Vec3(-0.02, 0.03, 0.008);
+  QuasistaticOptions o;
+  o.tol = 1e-11;
+  o.frozen_thresholds = true;
+  quasistatic::VariationalSolvers ls;
+  const quasistatic::SubstepResult v = quasistatic::SolveSubstepVariational(st, rattler, load, o, ls);
+  ASSERT_EQ(v.status, StepSummary::Status::kConverged) << v.message;
+  const quasistatic::FrozenSubstepResult ip = quasistatic::SolveFrozenSubstepIpopt(st, load, o);
+  ASSERT_EQ(ip.status, StepSummary::Status::kConverged) << ip.message;
+  // The same problem: every contact of the start stays closed (an open one would keep a
+  // tangential spring in the frozen residual, none in the Ipopt formulation).
+  auto closed = [](const State& s) {
+    int n = 0;
+    for (const Contact& c : s.contacts) n += c.fn > 0;
+    return n;
+  };
+  int sliding = 0;
+  for (const Contact& c : v.state.contacts) sliding += c.fn > 0 && c.sliding;
+  std::printf("  variational: %d iterations; ipopt: %d iterations; contacts %zu -> %d, %d sliding\n", v.iterations,
+              ip.iterations, st.contacts.size(), closed(v.state), sliding);
+  EXPECT_EQ(closed(v.state), static_cast<int>(st.contacts.size()));
+  EXPECT_EQ(closed(ip.state), static_cast<int>(st.contacts.size()));
+  EXPECT_GE(sliding, 10);  // the thresholds bind
+  const Vec3 ev = StrainVec3(v.state.cell, st.cell), ei = StrainVec3(ip.state.cell, st.cell);
+  const double de = (ev - ei).norm() / ev.norm();
+  const testing::DisplacementComparison d = testing::CompareDisplacements(st, v.state, ip.state);
+  std::printf("  |deps_v - deps_ipopt| / |deps| = %.3e; displacements: max diff %.3e of max %.3e\n", de, d.max_diff,
+              d.max_disp);
+  EXPECT_LT(de, 1e-8);
+  EXPECT_LT(d.max_diff / d.max_disp, 1e-8);
+  // And it is not the Coulomb equilibrium (the thresholds moved with F_N there).
+  QuasistaticOptions coulomb = o;
+  coulomb.frozen_thresholds = false;
+  quasistatic::VariationalSolvers ls2;
+  const quasistatic::SubstepResult c = quasistatic::SolveSubstepVariational(st, rattler, load, coulomb, ls2);
+  ASSERT_EQ(c.status, StepSummary::Status::kConverged) << c.message;
+  const double dc = (StrainVec3(c.state.cell, st.cell) - ev).norm() / ev.norm();
+  std::printf("  frozen against Coulomb: |deps| differ by %.3e\n", dc);
+  EXPECT_GT(dc, 1e3 * de);
 }
 
 // The two sub-step formulations reach the same equilibrium on a probe that slides.

@@ -88,7 +88,11 @@ struct SubstepOutcome {
   double coulomb_residual = 0;  // max residual of the kCoulomb formulation / P
 };
 
-SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, const QuasistaticOptions& o) {
+// One implicit sub-step. frozen: the friction thresholds s_c = μF_N of the reference contacts
+// are kept (the variational sub-step's convex problem, SolveFrozenSubstepIpopt) and no
+// contact joins; otherwise Coulomb, s_c = μF_N at the solution.
+SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, const QuasistaticOptions& o,
+                                 bool frozen = false) {
   SubstepOutcome out;
   ResidualSystem sys(reference, load);
   const Parameters& p = reference.params;
@@ -96,6 +100,14 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   const int n_reference = static_cast<int>(sys.contacts().size());
   std::vector<double> delta0;
   for (const ResidualContact& c : sys.contacts()) delta0.push_back(c.delta0);
+  std::vector<double> thresholds;
+  if (frozen) {
+    Evaluation e0;
+    sys.Evaluate(Eigen::VectorXd::Zero(sys.num_dofs()), ResidualOptions{}, &e0, nullptr);
+    for (const ContactEvaluation& ce : e0.contacts) thresholds.push_back(ce.active ? p.mu * ce.fn : 0.0);
+  }
+  // The friction limit of contact k at normal force fn.
+  auto limit = [&](size_t k, double fn) { return frozen ? thresholds[k] : p.mu * fn; };
   auto zero_slips = [&] {
     std::vector<double> z(delta0.size(), 0.0);
     return z;
@@ -107,6 +119,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   s1.tol = 1e-10;
   s1.constraint_tol = 0.5 * o.tol;  // identification only; the rounding floor is ~K_N·ε·d
   s1.max_iterations = 500;
+  if (frozen) s1.thresholds = &thresholds;
   // Stage 1: the full complementarity problem.
   std::vector<SlipMode> modes(delta0.size(), SlipMode::kFree);
   quasistatic::StepNlpResult r = quasistatic::SolveStepNlp(sys, delta0, modes, x, slip, s1);
@@ -121,8 +134,8 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   for (size_t k = 0; k < modes.size(); ++k) {
     const auto& f = forces[k];
     if (!f.active) modes[k] = SlipMode::kOpen;
-    else if (p.kt * std::max(slip[k], 0.0) > p.mu * f.fn + f.ft) modes[k] = SlipMode::kSlidePositive;
-    else if (p.kt * std::max(-slip[k], 0.0) > p.mu * f.fn - f.ft) modes[k] = SlipMode::kSlideNegative;
+    else if (p.kt * std::max(slip[k], 0.0) > limit(k, f.fn) + f.ft) modes[k] = SlipMode::kSlidePositive;
+    else if (p.kt * std::max(-slip[k], 0.0) > limit(k, f.fn) - f.ft) modes[k] = SlipMode::kSlideNegative;
     else modes[k] = SlipMode::kStick;
   }
   // Stage 2: fixed complementarity, corrected until stable.
@@ -152,8 +165,8 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
         m = SlipMode::kOpen;
       } else if (m == SlipMode::kOpen || m == SlipMode::kStick) {
         m = SlipMode::kStick;
-        if (f.ft < -p.mu * f.fn - force_tol) m = SlipMode::kSlidePositive;
-        if (f.ft > p.mu * f.fn + force_tol) m = SlipMode::kSlideNegative;
+        if (f.ft < -limit(k, f.fn) - force_tol) m = SlipMode::kSlidePositive;
+        if (f.ft > limit(k, f.fn) + force_tol) m = SlipMode::kSlideNegative;
       } else if (m == SlipMode::kSlidePositive && p.kt * slip[k] < force_tol) {
         m = SlipMode::kStick;
       } else if (m == SlipMode::kSlideNegative && -p.kt * slip[k] < force_tol) {
@@ -162,7 +175,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
       changes += m != modes[k];
       modes[k] = m;
     }
-    const std::vector<ResidualContact> formed = NewOverlaps(sys, x);
+    const std::vector<ResidualContact> formed = frozen ? std::vector<ResidualContact>{} : NewOverlaps(sys, x);
     for (const ResidualContact& c : formed) {
       sys.mutable_contacts().push_back(c);
       delta0.push_back(0.0);
@@ -180,11 +193,14 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   for (size_t k = 0; k < forces.size(); ++k) {
     const auto& f = forces[k];
     if (!f.active) continue;
-    out.gap = std::max(out.gap, Complementarity(f.fn, f.ft, slip[k], p.mu, p.kt) / pressure);
-    out.gap_objective += std::max(slip[k], 0.0) * (p.mu * f.fn + f.ft) + std::max(-slip[k], 0.0) * (p.mu * f.fn - f.ft);
+    out.gap = std::max(out.gap, Complementarity(frozen ? thresholds[k] : f.fn, f.ft, slip[k], frozen ? 1.0 : p.mu, p.kt) /
+                                    pressure);
+    out.gap_objective +=
+        std::max(slip[k], 0.0) * (limit(k, f.fn) + f.ft) + std::max(-slip[k], 0.0) * (limit(k, f.fn) - f.ft);
   }
-  ResidualOptions coulomb;
+  ResidualOptions coulomb;  // (the frozen-threshold law when frozen)
   coulomb.tangential = TangentialLaw::kCoulomb;
+  if (frozen) coulomb.thresholds = &thresholds;
   Evaluation ec;
   sys.Evaluate(x, coulomb, &ec, nullptr);
   double m = 0;
@@ -228,6 +244,19 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
 }
 
 }  // namespace
+
+quasistatic::FrozenSubstepResult quasistatic::SolveFrozenSubstepIpopt(const State& reference, const StepLoad& load,
+                                                                      const QuasistaticOptions& options) {
+  options.Validate();
+  reference.Validate();
+  SubstepOutcome sub = SolveSubstepIpopt(reference, load, options, /*frozen=*/true);
+  FrozenSubstepResult r;
+  r.status = sub.status;
+  r.message = sub.message;
+  r.state = std::move(sub.state);
+  r.iterations = sub.iterations;
+  return r;
+}
 
 StepResult SolveStepIpopt(const State& state, const StepControl& control, const QuasistaticOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();

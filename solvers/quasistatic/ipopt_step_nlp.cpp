@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "src/model/contact_law.h"
+#include "src/model/error.h"
 
 namespace granprobe::quasistatic {
 
@@ -93,6 +94,9 @@ class StepNlp : public Ipopt::TNLP {
     length_ = p.pressure / p.kn;
     mu_ = p.mu;
     kt_ = p.kt;
+    if (settings.thresholds)
+      Require(settings.thresholds->size() == static_cast<size_t>(m_), "SolveStepNlp: thresholds do not match the contacts");
+    slope_ = settings.thresholds ? 0.0 : mu_;
     row_scale_.assign(n_, 1.0 / pressure_);
     for (int a = 0; a < 3; ++a)
       if (sys.StrainDof(a) >= 0) row_scale_[sys.StrainDof(a)] = 1.0 / (sys.reference().cell.Area() * pressure_);
@@ -175,7 +179,7 @@ class StepNlp : public Ipopt::TNLP {
       // ∇g1 = (μ∇F_N − ∇F_T)·L/P, ∇g2 = (μ∇F_N + ∇F_T)·L/P; ∂F_T/∂s⁺ = K_T, ∂F_T/∂s⁻ = −K_T.
       for (int q = 0; q < 9; ++q) {
         if (d.dofs[q] < 0) continue;
-        grad[d.dofs[q]] += fs * (zp * (mu_ * d.dfn[q] + d.dft[q]) + zm * (mu_ * d.dfn[q] - d.dft[q]));
+        grad[d.dofs[q]] += fs * (zp * (slope_ * d.dfn[q] + d.dft[q]) + zm * (slope_ * d.dfn[q] - d.dft[q]));
       }
       grad[n_ + k] += fs * kt_ * (zp - zm);
       grad[n_ + m_ + k] += fs * kt_ * (zm - zp);
@@ -217,8 +221,8 @@ class StepNlp : public Ipopt::TNLP {
         const double v = d.drds[q] * l * row_scale_[d.dofs[q]];
         add(d.dofs[q], sp, v);
         add(d.dofs[q], sm, -v);
-        add(g1, d.dofs[q], fs * (mu_ * d.dfn[q] - d.dft[q]));
-        add(g2, d.dofs[q], fs * (mu_ * d.dfn[q] + d.dft[q]));
+        add(g1, d.dofs[q], fs * (slope_ * d.dfn[q] - d.dft[q]));
+        add(g2, d.dofs[q], fs * (slope_ * d.dfn[q] + d.dft[q]));
       }
       add(g1, sp, -fs * kt_);
       add(g1, sm, fs * kt_);
@@ -319,8 +323,9 @@ class StepNlp : public Ipopt::TNLP {
     g1_.assign(m_, 0.0);
     g2_.assign(m_, 0.0);
     for (int k = 0; k < m_; ++k) {
-      g1_[k] = (mu_ * deriv_[k].fn - deriv_[k].ft) / pressure_;
-      g2_[k] = (mu_ * deriv_[k].fn + deriv_[k].ft) / pressure_;
+      const double limit = settings_.thresholds ? (*settings_.thresholds)[k] : mu_ * deriv_[k].fn;
+      g1_[k] = (limit - deriv_[k].ft) / pressure_;
+      g2_[k] = (limit + deriv_[k].ft) / pressure_;
     }
     valid_ = ev_.residual.allFinite();
     return valid_;
@@ -332,6 +337,7 @@ class StepNlp : public Ipopt::TNLP {
   StepNlpSettings settings_;
   int n_ = 0, m_ = 0;
   double pressure_ = 1, length_ = 1, mu_ = 0, kt_ = 0;
+  double slope_ = 0;  // d(limit)/dF_N: μ, or 0 for frozen thresholds
   std::vector<double> row_scale_, z0_;
   std::vector<Index> rows_, cols_;
   std::unordered_map<std::int64_t, int> index_;

@@ -19,6 +19,7 @@
 
 #include <Eigen/Dense>
 
+#include "solvers/quasistatic/quasistatic_solver.h"
 #include "solvers/quasistatic/residual.h"
 
 namespace granprobe::quasistatic {
@@ -35,6 +36,10 @@ struct StepNlpSettings {
   double cone_relaxation = 1e-12; // cone inequalities ≥ −this (P·d), for open contacts
   int max_iterations = 3000;
   bool verbose = false;
+  // Frozen thresholds (the variational sub-step's convex problem, tests/variational_test.cpp):
+  // the cone is |F_T| ≤ s_c with these fixed s_c (P·d, one per contact of the system) instead
+  // of μF_N. Null: Coulomb.
+  const std::vector<double>* thresholds = nullptr;
 };
 
 struct StepNlpResult {
@@ -60,5 +65,17 @@ struct ContactForces {
 std::vector<ContactForces> EvaluateShifted(ResidualSystem& system, const std::vector<double>& delta0,
                                            const Eigen::VectorXd& x, const std::vector<double>& slip,
                                            Evaluation* evaluation);
+
+// One implicit sub-step of the frozen-threshold problem (thresholds s_c = μF_N of the
+// reference contacts, kept; no contact joins) by Ipopt: the cross-check of the variational
+// sub-step's convex problem (QuasistaticOptions::frozen_thresholds). `state` holds the solution
+// with its frozen-threshold forces.
+struct FrozenSubstepResult {
+  StepSummary::Status status = StepSummary::Status::kNoConvergence;
+  std::string message;
+  State state;
+  int iterations = 0;
+};
+FrozenSubstepResult SolveFrozenSubstepIpopt(const State& reference, const StepLoad& load, const QuasistaticOptions& options);
 
 }  // namespace granprobe::quasistatic

@@ -137,6 +137,10 @@ struct QuasistaticOptions {
   int refactor_changes_min = 50;
   double refactor_changes_fraction = 0.05;
   int refactor_krylov_iterations = 20;  // in [1, max_krylov_iterations]
+  // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
+  // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
+  // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.
+  bool frozen_thresholds = false;
   InputPolicy input_policy = InputPolicy::kPolish;
   double max_input_residual = 1e-2;  // kPolish accepts inputs up to this residual (≥ tol)
   bool keep_states = true;       // FollowStressPath: keep the state of each record

@@ -396,7 +396,7 @@ SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int
 // global step approaches. Leaves the exact evaluation at the new x in *ev.
 void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, const ResidualOptions& exact,
                     const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
-  const std::vector<double> s = Thresholds(*ev, sys.reference().params.mu);
+  const std::vector<double> s = exact.thresholds ? *exact.thresholds : Thresholds(*ev, sys.reference().params.mu);
   ResidualOptions local = exact;
   local.thresholds = &s;
   local.symmetric = true;
@@ -429,6 +429,13 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
   Evaluation ev;
   sys->Evaluate(x, exact, &ev, nullptr);
+  // options.frozen_thresholds: the thresholds of the start, kept (the convex problem).
+  std::vector<double> fixed_thresholds;
+  if (o.frozen_thresholds) {
+    fixed_thresholds = Thresholds(ev, mu);
+    exact.thresholds = &fixed_thresholds;
+    sys->Evaluate(x, exact, &ev, nullptr);
+  }
   // The start: the previous sub-step's increment extrapolated (PredictedStart), when there is one.
   if (const Eigen::VectorXd y = PredictedStart(*sys, guess); y.size() == x.size()) {
     x = y;
@@ -462,6 +469,12 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         join = StuckRattlers(separated, builder.rattler(), 0.1 * o.tol * pressure);
       }
       if (!o.remove_rattlers) join.clear();
+      if ((added > 0 || !join.empty()) && o.frozen_thresholds) {
+        res.status = StepSummary::Status::kFailure;
+        res.message = "frozen thresholds: the contact set changed (" + std::to_string(added) + " formed, " +
+                      std::to_string(join.size()) + " disks rejoined); the convex problem is on the start's contacts";
+        return res;
+      }
       if ((added > 0 || !join.empty()) && structural_changes < 50) {
         ++structural_changes;
         res.rejoined += static_cast<int>(join.size());
@@ -478,7 +491,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     if (it == o.max_iterations) break;
 
     // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
-    const std::vector<double> s = Thresholds(ev, mu);
+    const std::vector<double> s = o.frozen_thresholds ? fixed_thresholds : Thresholds(ev, mu);
     int kinks = 0;
     std::vector<char> mask =
         KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
