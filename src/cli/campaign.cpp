@@ -5,6 +5,7 @@
 // over MPI ranks under mpirun; resumable from the folder's journal. Exit 0: every direction
 // converged; 1: the tables are written but some direction failed; 2: bad input, nothing written.
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -132,6 +133,7 @@ void RunCampaignCommand(CampaignArgs& a) {
     if (mpi.active() && mpi.size() > 1) {
       std::cerr << "granprobe: error: the campaign stopped; aborting the other ranks" << std::endl;
       mpi.Abort(kExitSolverFailure);
+      std::exit(kExitSolverFailure);
     }
     throw;
   }

@@ -36,7 +36,7 @@ MpiSession::~MpiSession() = default;
 void MpiSession::Finalize() {}
 int MpiSession::AllreduceMax(int value) const { return value; }
 int MpiSession::BroadcastFromRoot(int value) const { return value; }
-void MpiSession::Abort(int code) const { std::exit(code); }
+void MpiSession::Abort(int) const {}
 
 MpiScheduler::MpiScheduler(const MpiSession& session, int threads) : session_(session), threads_(threads) {}
 void MpiScheduler::Run(const std::vector<int>&, const std::function<std::string(int)>&,
@@ -100,7 +100,6 @@ int MpiSession::BroadcastFromRoot(int value) const {
 
 void MpiSession::Abort(int code) const {
   if (active_) MPI_Abort(MPI_COMM_WORLD, code);
-  std::exit(code);
 }
 
 MpiScheduler::MpiScheduler(const MpiSession& session, int threads)

@@ -29,7 +29,9 @@ class MpiSession {
   int size() const { return size_; }
   int AllreduceMax(int value) const;  // value itself when inactive
   int BroadcastFromRoot(int value) const;
-  [[noreturn]] void Abort(int code) const;
+  // MPI_Abort of every rank when active (it does not return); the library never exits the
+  // process itself: the caller (the CLI) does.
+  void Abort(int code) const;
   void Finalize();  // MPI_Finalize now (idempotent; the destructor calls it otherwise)
 
  private:
