@@ -22,6 +22,17 @@ if(GRANPROBE_SANITIZE)
 endif()
 # make fuzz: only the libFuzzer targets (clang), fuzz/CMakeLists.txt.
 option(GRANPROBE_FUZZ "build the libFuzzer targets only (needs clang)" OFF)
+# The library as a package (issue 16, docs/api.md): libgranprobe.so next to libgranprobe.a,
+# and the Python module. Neither in sanitizer builds: an ASan-instrumented extension cannot
+# load into Debian's uninstrumented python3, and the shared library would only double the
+# link work there (docs/reliability.md).
+option(GRANPROBE_SHARED "build the shared library libgranprobe.so as well as the static one" ON)
+option(GRANPROBE_PYTHON "build the Python module granprobe (pybind11, Debian's python3)" ON)
+if(GRANPROBE_SANITIZE OR GRANPROBE_FUZZ)
+  set(GRANPROBE_SHARED OFF)
+  set(GRANPROBE_PYTHON OFF)
+  message(STATUS "granprobe: sanitizer/fuzz build: no shared library, no Python module")
+endif()
 
 # ---- dependencies (Debian packages; scripts/setup-deps.sh installs them) ----
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -34,24 +45,26 @@ find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
+# The interpreter that has numpy and matplotlib: Debian's, not whatever is first on PATH
+# (the figures of `granprobe analyze`, the Python module).
+find_program(GRANPROBE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(GRANPROBE_PLOT_PYTHON AND NOT DEFINED Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE ${GRANPROBE_PLOT_PYTHON})
+endif()
+if(GRANPROBE_PYTHON)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+else()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+endif()
 # Optional: OpenMPI for campaigns over ranks (granprobe campaign under mpirun; issue 13).
 if(NOT GRANPROBE_FUZZ)
   find_package(MPI COMPONENTS C)
 endif()
 
-# SuiteSparse 5.x ships no CMake config: find the libraries directly.
-find_path(SUITESPARSE_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
-foreach(lib cholmod umfpack klu amd colamd camd ccolamd btf suitesparseconfig)
-  find_library(SUITESPARSE_${lib}_LIBRARY ${lib} REQUIRED)
-  list(APPEND SUITESPARSE_LIBRARIES ${SUITESPARSE_${lib}_LIBRARY})
-endforeach()
-add_library(suitesparse INTERFACE)
-target_include_directories(suitesparse INTERFACE ${SUITESPARSE_INCLUDE_DIR})
-target_link_libraries(suitesparse INTERFACE ${SUITESPARSE_LIBRARIES})
+# SuiteSparse 5.x ships no CMake config: a small find module (installed with the package).
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+find_package(GranprobeSuiteSparse REQUIRED)
 
-# The interpreter that has matplotlib: Debian's, not whatever is first on PATH.
-find_program(GRANPROBE_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT GRANPROBE_PLOT_PYTHON)
   set(GRANPROBE_PLOT_PYTHON ${Python3_EXECUTABLE})
 endif()
@@ -67,27 +80,73 @@ endif()
 
 if(NOT GRANPROBE_FUZZ)
 # ---- the library: every .cpp under src/ (except the CLI) and solvers/ ----
+# Compiled once, position-independent, into an OBJECT library that feeds both the static
+# library (the CLI, the tests, the Python module) and the shared one (installed).
 file(GLOB_RECURSE GRANPROBE_LIB_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/src/model/*.cpp ${PROJECT_SOURCE_DIR}/src/io/*.cpp
   ${PROJECT_SOURCE_DIR}/src/analysis/*.cpp ${PROJECT_SOURCE_DIR}/src/protocols/*.cpp
-  ${PROJECT_SOURCE_DIR}/solvers/*.cpp)
-add_library(granprobe_lib STATIC ${GRANPROBE_LIB_SOURCES})
-target_include_directories(granprobe_lib PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_VERSION="${PROJECT_VERSION}"
-  GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}")
+  ${PROJECT_SOURCE_DIR}/src/api/*.cpp ${PROJECT_SOURCE_DIR}/solvers/*.cpp)
+configure_file(${PROJECT_SOURCE_DIR}/include/granprobe/version.h.in
+  ${PROJECT_BINARY_DIR}/include/granprobe/version.h @ONLY)
+if(TARGET hdf5::hdf5)
+  set(GRANPROBE_HDF5 hdf5::hdf5)
+else()
+  set(GRANPROBE_HDF5 ${HDF5_C_LIBRARIES})
+endif()
 # MPI first on the link line: libdmumps_seq (Ipopt's MUMPS) exports a fake sequential
 # MPI_Init/MPI_Finalize/…, and the first library listed wins the C names. MUMPS itself calls
 # only the Fortran names (mpi_send_ …), which libmpi does not define, so it keeps its own.
+set(GRANPROBE_DEPENDENCIES "")
 if(MPI_C_FOUND)
-  target_link_libraries(granprobe_lib PUBLIC MPI::MPI_C)
-  target_compile_definitions(granprobe_lib PUBLIC GRANPROBE_HAVE_MPI=1
-    GRANPROBE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  list(APPEND GRANPROBE_DEPENDENCIES MPI::MPI_C)
   message(STATUS "granprobe: MPI found (${MPIEXEC_EXECUTABLE}): campaigns over ranks")
 else()
   message(STATUS "granprobe: MPI not found: campaigns on threads only")
 endif()
-target_link_libraries(granprobe_lib PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} suitesparse
+list(APPEND GRANPROBE_DEPENDENCIES Eigen3::Eigen ${GRANPROBE_HDF5} GranprobeSuiteSparse::SuiteSparse
   PkgConfig::NLOPT PkgConfig::IPOPT nlohmann_json::nlohmann_json toml11::toml11)
+set(GRANPROBE_PUBLIC_INCLUDES $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include> $<INSTALL_INTERFACE:include>)
+
+add_library(granprobe_objects OBJECT ${GRANPROBE_LIB_SOURCES})
+set_target_properties(granprobe_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# -fPIC code without the cost of symbol interposition (calls inside the library stay direct).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(granprobe_objects PRIVATE -fno-semantic-interposition)
+endif()
+target_include_directories(granprobe_objects PUBLIC ${PROJECT_SOURCE_DIR} ${GRANPROBE_PUBLIC_INCLUDES})
+target_compile_definitions(granprobe_objects PUBLIC GRANPROBE_VERSION="${PROJECT_VERSION}"
+  GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}")
+if(MPI_C_FOUND)
+  target_compile_definitions(granprobe_objects PUBLIC GRANPROBE_HAVE_MPI=1
+    GRANPROBE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
+target_link_libraries(granprobe_objects PUBLIC ${GRANPROBE_DEPENDENCIES})
+
+# The static library: in the tree it also exposes the internal headers (src/, solvers/) and
+# definitions to the CLI, tests and benches; installed, only include/granprobe.
+add_library(granprobe_lib STATIC $<TARGET_OBJECTS:granprobe_objects>)
+set_target_properties(granprobe_lib PROPERTIES OUTPUT_NAME granprobe EXPORT_NAME granprobe_static)
+target_include_directories(granprobe_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> ${GRANPROBE_PUBLIC_INCLUDES})
+target_compile_definitions(granprobe_lib PUBLIC $<BUILD_INTERFACE:GRANPROBE_VERSION="${PROJECT_VERSION}">
+  $<BUILD_INTERFACE:GRANPROBE_PLOT_PYTHON="${GRANPROBE_PLOT_PYTHON}">)
+if(MPI_C_FOUND)
+  target_compile_definitions(granprobe_lib PUBLIC $<BUILD_INTERFACE:GRANPROBE_HAVE_MPI=1>
+    $<BUILD_INTERFACE:GRANPROBE_MPIEXEC="${MPIEXEC_EXECUTABLE}">)
+endif()
+target_link_libraries(granprobe_lib PUBLIC ${GRANPROBE_DEPENDENCIES})
+set(GRANPROBE_INSTALL_TARGETS granprobe_lib)
+
+# The shared library: the public headers use only the standard library, so its dependencies
+# are private (linked into it, not into its users).
+if(GRANPROBE_SHARED)
+  add_library(granprobe_shared SHARED $<TARGET_OBJECTS:granprobe_objects>)
+  set_target_properties(granprobe_shared PROPERTIES OUTPUT_NAME granprobe EXPORT_NAME granprobe
+    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+  target_include_directories(granprobe_shared PUBLIC ${GRANPROBE_PUBLIC_INCLUDES})
+  target_link_libraries(granprobe_shared PRIVATE ${GRANPROBE_DEPENDENCIES})
+  list(APPEND GRANPROBE_INSTALL_TARGETS granprobe_shared)
+endif()
 
 file(GLOB GRANPROBE_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(granprobe ${GRANPROBE_CLI_SOURCES})

@@ -3,7 +3,8 @@
 set -eu
 PKGS="cmake g++ make pkg-config libeigen3-dev libsuitesparse-dev libnlopt-dev libnlopt-cxx-dev
 coinor-libipopt-dev libhdf5-dev libcli11-dev libtoml11-dev nlohmann-json3-dev libgtest-dev
-libgmock-dev libbenchmark-dev python3-matplotlib python3-numpy libopenblas0-serial
+libgmock-dev libbenchmark-dev python3-matplotlib python3-numpy python3-dev pybind11-dev
+libopenblas0-serial
 clang libclang-rt-dev libopenmpi-dev openmpi-bin"
 missing=""
 for p in $PKGS; do

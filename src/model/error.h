@@ -5,12 +5,9 @@
 #include <stdexcept>
 #include <string>
 
-namespace granprobe {
+#include "include/granprobe/error.h"  // InputError (public: the library's users catch it)
 
-class InputError : public std::runtime_error {
- public:
-  explicit InputError(const std::string& what) : std::runtime_error(what) {}
-};
+namespace granprobe {
 
 // Throws InputError(message) unless `condition` holds.
 inline void Require(bool condition, const std::string& message) {
