@@ -10,3 +10,12 @@ foreach(src ${TEST_SOURCES})
   add_dependencies(${name} granprobe)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
+
+# The library as a package (issue 16, docs/api.md). Not in sanitizer builds (no shared
+# library, no Python module there: docs/reliability.md).
+if(NOT GRANPROBE_SANITIZE)
+  add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_consumer
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer_test.cmake)
+  set_tests_properties(install_consumer PROPERTIES TIMEOUT 900)
+endif()
