@@ -19,3 +19,27 @@ if(NOT GRANPROBE_SANITIZE)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer_test.cmake)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 900)
 endif()
+if(GRANPROBE_PYTHON)
+  # pytest when Debian's python3 has it, else unittest (the tests are unittest.TestCases).
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest" RESULT_VARIABLE GRANPROBE_NO_PYTEST
+    OUTPUT_QUIET ERROR_QUIET)
+  if(GRANPROBE_NO_PYTEST)
+    set(GRANPROBE_PYTEST ${Python3_EXECUTABLE} -m unittest discover -v -s ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  else()
+    set(GRANPROBE_PYTEST ${Python3_EXECUTABLE} -m pytest -q ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  endif()
+  set(GRANPROBE_PY_ENV PYTHONPATH=${PROJECT_BINARY_DIR}/python
+    GRANPROBE_TEST_STATE=${CMAKE_CURRENT_BINARY_DIR}/python_state.h5 GRANPROBE_CLI=$<TARGET_FILE:granprobe>
+    MPLBACKEND=Agg)
+  # One small frictional packing (200 disks, sigma22/sigma11 = 1.2) for the Python tests and example.
+  add_test(NAME python_state COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/make_state.py
+    ${CMAKE_CURRENT_BINARY_DIR}/python_state.h5)
+  set_tests_properties(python_state PROPERTIES FIXTURES_SETUP python_state ENVIRONMENT "${GRANPROBE_PY_ENV}")
+  add_test(NAME python_module COMMAND ${GRANPROBE_PYTEST})
+  set_tests_properties(python_module PROPERTIES FIXTURES_REQUIRED python_state ENVIRONMENT "${GRANPROBE_PY_ENV}"
+    TIMEOUT 900)
+  add_test(NAME python_example COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/python/flow_rule.py
+    ${CMAKE_CURRENT_BINARY_DIR}/python_state.h5 ${CMAKE_CURRENT_BINARY_DIR}/python_example)
+  set_tests_properties(python_example PROPERTIES FIXTURES_REQUIRED python_state ENVIRONMENT "${GRANPROBE_PY_ENV}"
+    TIMEOUT 900)
+endif()
