@@ -34,7 +34,10 @@ struct CampaignSummary {
 // Progress after each task: done, total, failed so far.
 using CampaignProgressCallback = std::function<void(int done, int total, int failed)>;
 
-// Forks the workers: call it before the process starts threads of its own.
+// Forks the workers: call it before the process starts threads of its own and before any
+// other solve — a process that has factorized a matrix carries CHOLMOD's OpenMP thread pool,
+// which does not survive fork() (the workers would hang). The CLI and the Python module's
+// campaign() run it in a fresh process.
 CampaignSummary RunCampaign(const CampaignOptions& options, const CampaignProgressCallback& progress = {});
 
 }  // namespace granprobe::api

@@ -12,10 +12,15 @@ status in the result, not an exception. Solves release the GIL; `progress=` call
 called with a dict, and an exception they raise (KeyboardInterrupt included) ends the solve.
 """
 
+import json as _json
+import os as _os
+import subprocess as _subprocess
+import sys as _sys
+
 import numpy as _np
 
 from . import _core
-from ._core import State, assemble, biaxial, campaign, equilibrate, fit_through_origin, moduli, probe_set
+from ._core import State, assemble, biaxial, equilibrate, fit_through_origin, moduli, probe_set
 
 __version__ = _core.__version__
 __all__ = ["State", "assemble", "biaxial", "campaign", "equilibrate", "fit_through_origin", "flow_rule",
@@ -105,3 +110,65 @@ def yield_normal(records=None, alpha=None, magnitude=None, group=None):
     if alpha is None or magnitude is None or group is None:
         raise ValueError("yield_normal: give records, or alpha, magnitude and group")
     return _core.yield_normal(alpha, magnitude, [int(g) for g in group])
+
+
+_CAMPAIGN_TAG = "granprobe-campaign "
+
+
+def campaign(states, output, progress=None, **options):
+    """A probe campaign (`granprobe campaign` without MPI) over the state files `states` into
+    the folder `output`: sets (default inplane, outofplane, shear, neutral), engine
+    (quasistatic | dem | both), amplitudes, base, tol, slip_threshold, qs_method,
+    mixed_parameters, workers (processes, 0: all cores). `progress(done, total, failed)` after
+    each task. Returns the summary dict (status "success" | "failures", files, counts).
+
+    The campaign forks its worker processes, and a process that has already factorized a
+    matrix carries CHOLMOD's OpenMP thread pool, which does not survive a fork (the workers
+    would hang). So the campaign runs in a fresh interpreter of its own, started here; its
+    ValueError / RuntimeError are raised here with the same message."""
+    args = dict(options, states=[str(x) for x in states], output=str(output))
+    if "amplitudes" in args:
+        args["amplitudes"] = [float(a) for a in args["amplitudes"]]
+    env = dict(_os.environ)
+    here = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+    env["PYTHONPATH"] = here + (_os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    child = _subprocess.Popen([_sys.executable, "-c", "import granprobe; granprobe._campaign_child()"],
+                              stdin=_subprocess.PIPE, stdout=_subprocess.PIPE, text=True, env=env)
+    result, error = None, None
+    try:
+        child.stdin.write(_json.dumps(args))
+        child.stdin.close()
+        for line in child.stdout:
+            if not line.startswith(_CAMPAIGN_TAG):
+                _sys.stdout.write(line)
+                continue
+            msg = _json.loads(line[len(_CAMPAIGN_TAG):])
+            if msg["kind"] == "progress" and progress is not None:
+                progress(*msg["value"])
+            elif msg["kind"] == "result":
+                result = msg["value"]
+            elif msg["kind"] == "error":
+                error = msg["value"]
+    except BaseException:
+        child.kill()
+        child.wait()
+        raise
+    rc = child.wait()
+    if error is not None:
+        raise (ValueError if error[0] == "ValueError" else RuntimeError)(error[1])
+    if result is None:
+        raise RuntimeError(f"campaign: the campaign process ended with code {rc} and no result")
+    return result
+
+
+def _campaign_child():
+    """The campaign process of campaign(): arguments as JSON on stdin, tagged JSON lines out."""
+    def say(kind, value):
+        print(_CAMPAIGN_TAG + _json.dumps({"kind": kind, "value": value}), flush=True)
+    try:
+        args = _json.loads(_sys.stdin.read())
+        say("result", _core.campaign(**args, progress=lambda done, total, failed: say("progress", [done, total, failed])))
+    except ValueError as e:
+        say("error", ["ValueError", str(e)])
+    except Exception as e:  # noqa: BLE001 - reported to the caller as RuntimeError
+        say("error", ["RuntimeError", f"{type(e).__name__}: {e}"])

@@ -122,6 +122,27 @@ class AgreesWithTheCliTest(unittest.TestCase):
         self.assertEqual(len(y["amplitude"]), 2)
 
 
+class CampaignTest(unittest.TestCase):
+    def test_campaign_writes_the_tables_of_probe(self):
+        with tempfile.TemporaryDirectory() as d:
+            seen = []
+            c = gp.campaign([STATE], os.path.join(d, "c"), sets=["shear"], amplitudes=[1, 2], workers=1,
+                            progress=lambda done, total, failed: seen.append((done, total, failed)))
+            self.assertEqual(c["status"], "success", c)
+            self.assertEqual(c["n_tasks"], 2)
+            self.assertEqual(seen[-1], (2, 2, 0))
+            self.assertIn("probes.csv", c["files"])
+            table = gp.read_probe_table(os.path.join(d, "c", "probes.csv"), as_dataframe=False)
+        t = gp.probe(gp.State.load(STATE), set="shear", amplitudes=[1, 2], as_dataframe=False)["records"]
+        self.assertEqual(len(table), len(t))
+        # the first direction starts from a fresh solver in both: the same bits; the second one
+        # reuses the probe's solver (its symbolic analysis), the campaign's task builds its own
+        first = t["direction"] == 0
+        for col in ("deps1", "deps2", "deps3", "deps_p3"):
+            np.testing.assert_array_equal(table[col][first], t[col][first], col)
+            np.testing.assert_allclose(table[col], t[col], rtol=1e-6, atol=1e-14, err_msg=col)
+
+
 class BadArgumentsTest(unittest.TestCase):
     def assertNames(self, name, fn, *args, **kwargs):
         with self.assertRaises(ValueError) as e:
