@@ -379,19 +379,8 @@ py::dict YieldDict(const gp::YieldFit& y) {
                   "relative_residual"_a = y.relative_residual, "n_records"_a = y.n_records);
 }
 
-}  // namespace
-
-PYBIND11_MODULE(_core, m) {
-  m.doc() = "granprobe: incremental response of 2D granular packings (bindings of <granprobe/granprobe.h>)";
-  m.attr("__version__") = gp::Version();
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const granprobe::InputError& e) {
-      PyErr_SetString(PyExc_ValueError, e.what());
-    }
-  });
-
+// granprobe.State.
+void RegisterState(py::module_& m) {
   py::class_<gp::State>(m, "State", "A packing: disks, periodic cell, contacts with their history, parameters.")
       .def(py::init<>())
       .def_static("load", [](const std::string& path) {
@@ -427,6 +416,10 @@ PYBIND11_MODULE(_core, m) {
                " contacts>";
       });
 
+}
+
+// moduli, assemble, equilibrate, biaxial.
+void RegisterProtocols(py::module_& m) {
   m.def("moduli", [](const gp::State& s, bool geometric, double regularization, double coupling_tolerance) {
         gp::ModuliOptions o;
         o.geometric = geometric;
@@ -509,6 +502,10 @@ PYBIND11_MODULE(_core, m) {
       "engine"_a = "dem", "progress"_a = py::none(),
       "Biaxial compression with stops at the stress ratios `stops`: a dict with the stop states and the curve.");
 
+}
+
+// probe_set, probe, campaign, read_probe_table.
+void RegisterProbes(py::module_& m) {
   m.def("probe_set", [](const std::string& name, const gp::State& s) {
         const auto dirs = gp::ProbeSet(name, s);
         std::vector<std::string> labels;
@@ -560,6 +557,10 @@ PYBIND11_MODULE(_core, m) {
   m.def("read_probe_table", [](const std::string& path) { return RecordColumns(gp::ReadProbeTable(path)); },
         "path"_a);
 
+}
+
+// The estimators.
+void RegisterAnalysis(py::module_& m) {
   m.def("flow_rule_from_plastic", [](const py::handle& plastic, double min_fraction) {
         const auto a = RealArray(plastic, "plastic", 2, 2);
         std::vector<std::array<double, 2>> v(a.shape(0));
@@ -583,4 +584,23 @@ PYBIND11_MODULE(_core, m) {
                         "rms_residual"_a = f.rms_residual, "relative_residual"_a = f.relative_residual,
                         "n_records"_a = f.n_records, "n_loading"_a = f.n_loading);
       }, "x"_a, "y"_a, "kappa"_a);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "granprobe: incremental response of 2D granular packings (bindings of <granprobe/granprobe.h>)";
+  m.attr("__version__") = gp::Version();
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const granprobe::InputError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+
+  RegisterState(m);
+  RegisterProtocols(m);
+  RegisterProbes(m);
+  RegisterAnalysis(m);
 }
