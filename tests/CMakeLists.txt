@@ -16,7 +16,7 @@ endforeach()
 if(NOT GRANPROBE_SANITIZE)
   add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_consumer
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer_test.cmake)
+    $<$<BOOL:${GRANPROBE_PYTHON}>:-DPYTHON=${Python3_EXECUTABLE}> -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer_test.cmake)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 900)
 endif()
 if(GRANPROBE_PYTHON)

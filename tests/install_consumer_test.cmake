@@ -1,7 +1,8 @@
 # ctest install_consumer (issue 16, docs/api.md): installs the build tree into a temporary
 # prefix, checks that only the public headers are installed, configures, builds and runs the
 # consumer project examples/cpp against the package (shared and static library), and checks
-# that the package's granprobe_VERSION is what `granprobe --version` prints.
+# that the package's granprobe_VERSION is what `granprobe --version` prints; with -DPYTHON=
+# (the module was built), that the installed Python package imports from the prefix.
 # cmake -DBUILD_DIR=… -DSOURCE_DIR=… -DWORK_DIR=… -P install_consumer_test.cmake
 foreach(v BUILD_DIR SOURCE_DIR WORK_DIR)
   if(NOT DEFINED ${v})
@@ -59,6 +60,17 @@ foreach(exe probe_one probe_one_static)
     endif()
   endforeach()
 endforeach()
+if(DEFINED PYTHON)
+  file(WRITE ${WORK_DIR}/import.py "import granprobe as gp\n"
+    "print(gp.__version__, gp.__file__, gp.moduli(gp.State.load('${WORK_DIR}/state.h5'))['status'])\n")
+  run("import the installed module" ${CMAKE_COMMAND} -E env PYTHONPATH=${prefix}/lib/python3/dist-packages
+      ${PYTHON} ${WORK_DIR}/import.py)
+  string(STRIP "${run_out}" py_out)
+  if(NOT py_out MATCHES "^${cli_version} ${prefix}/lib/python3/dist-packages/granprobe/__init__.py ok$")
+    message(FATAL_ERROR "install_consumer: the installed module says '${py_out}'")
+  endif()
+  message(STATUS "install_consumer: python: ${py_out}")
+endif()
 # Bad input is exit code 2 with a message, not a crash.
 execute_process(COMMAND ${WORK_DIR}/example/probe_one ${WORK_DIR}/missing.h5 RESULT_VARIABLE rc ERROR_VARIABLE err)
 if(NOT rc EQUAL 2 OR NOT err MATCHES "missing.h5")
