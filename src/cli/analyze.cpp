@@ -24,6 +24,7 @@
 #include "src/analysis/analysis_report.h"
 #include "src/analysis/moduli.h"
 #include "src/analysis/point_analysis.h"
+#include "src/cli/analyze.h"
 #include "src/cli/commands.h"
 #include "src/cli/common.h"
 #include "src/io/atomic_file.h"
@@ -38,20 +39,6 @@ namespace granprobe::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct AnalyzeArgs {
-  std::vector<std::string> inputs;
-  std::vector<std::string> states;
-  std::string output;
-  std::string dem;
-  std::string curve;
-  std::string python;
-  std::string plots = GRANPROBE_PLOTS_DIR;
-  bool json = false;
-  bool pdf = false;
-  bool no_figures = false;
-  PointAnalysisOptions options;
-};
 
 struct Inputs {
   std::vector<std::string> tables;   // probe tables, in order
@@ -186,6 +173,8 @@ std::string DrawFigures(const AnalyzeArgs& a, const std::string& python,
   return reason;
 }
 
+}  // namespace
+
 void RunAnalyze(AnalyzeArgs& a) {
   // Bad input first: options, outputs, inputs, states; then every estimate; then the files.
   a.options.Validate();
@@ -256,6 +245,7 @@ void RunAnalyze(AnalyzeArgs& a) {
                       [&](std::ostream& o) { o << j.dump(2) << '\n'; });
   files.insert(files.begin(), "analysis.json");
 
+  if (a.quiet) return;
   for (const std::string& w : data.warnings) std::cerr << "analyze: warning: " << w << "\n";
   for (const PointAnalysis& p : points)
     for (const std::string& w : p.warnings) std::cerr << "analyze: warning: " << w << "\n";
@@ -276,8 +266,6 @@ void RunAnalyze(AnalyzeArgs& a) {
             << a.output << "\n";
   if (!skipped.empty()) std::cout << "analyze: figures skipped: " << skipped << "\n";
 }
-
-}  // namespace
 
 void RegisterAnalyze(CLI::App& app) {
   auto args = std::make_shared<AnalyzeArgs>();

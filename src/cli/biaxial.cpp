@@ -27,30 +27,6 @@ struct BiaxialArgs {
   EngineArgs engine;
 };
 
-std::string StopName(double ratio) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "q%.2f.h5", ratio);
-  return buf;
-}
-
-void WriteCurve(const std::filesystem::path& path, const std::vector<std::vector<double>>& rows) {
-  WriteTextAtomically(path, [&](std::ostream& out) {
-    const auto& cols = BiaxialCurveColumns();
-    for (size_t c = 0; c < cols.size(); ++c) out << (c ? "," : "") << cols[c];
-    out << "\n" << std::setprecision(10);
-    for (const auto& r : rows) {
-      for (size_t c = 0; c < r.size(); ++c) {
-        out << (c ? "," : "");
-        if (c == 0 || c + 1 == r.size())
-          out << static_cast<long long>(r[c]);
-        else
-          out << r[c];
-      }
-      out << "\n";
-    }
-  });
-}
-
 void RunBiaxialCommand(BiaxialArgs& a) {
   a.options.stops = ParseList(a.stops, "--stops");
   a.options.Validate();
@@ -74,19 +50,19 @@ void RunBiaxialCommand(BiaxialArgs& a) {
   cb.on_stop = [&](const State& s, int, double ratio) {
     State out = s;
     out.provenance = MakeProvenance(s.provenance.seed);
-    const auto path = dir / StopName(ratio);
+    const auto path = dir / BiaxialStopName(ratio);
     WriteState(out, path.string());
     written.push_back(path.string());
     if (!a.engine.quiet) std::cerr << "biaxial: stop " << ratio << " equilibrated -> " << path.string() << "\n";
   };
-  cb.on_curve = [&](const std::vector<std::vector<double>>& rows) { WriteCurve(dir / "curve.csv", rows); };
+  cb.on_curve = [&](const std::vector<std::vector<double>>& rows) { WriteBiaxialCurve(dir / "curve.csv", rows); };
   const BiaxialSummary s = RunBiaxial(st, *engine, a.options, cb, adv);
   if (!s.ok()) {
-    WriteCurve(dir / "curve.csv", s.curve);
+    WriteBiaxialCurve(dir / "curve.csv", s.curve);
     const std::string note = SaveFailureState(st, ckpt, *ckpt_written);
     throw SolverFailure("biaxial: " + s.BriefReport() + " (" + note + ")");
   }
-  WriteCurve(dir / "curve.csv", s.curve);
+  WriteBiaxialCurve(dir / "curve.csv", s.curve);
   std::filesystem::remove(ckpt);
   if (a.json) {
     nlohmann::json j;

@@ -2,10 +2,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 
 #include "solvers/dem/dem_solver.h"
 #include "src/cli/progress.h"
+#include "src/io/atomic_file.h"
 #include "src/io/state_file.h"
+#include "src/protocols/biaxial.h"
 #include "src/protocols/quasistatic_engine.h"
 #include "src/model/error.h"
 
@@ -91,6 +94,30 @@ std::string SaveFailureState(const State& state, const std::string& path, bool c
     return std::string("no state saved: ") + e.what();
   }
   return "last state in " + path;
+}
+
+std::string BiaxialStopName(double ratio) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "q%.2f.h5", ratio);
+  return buf;
+}
+
+void WriteBiaxialCurve(const std::filesystem::path& path, const std::vector<std::vector<double>>& rows) {
+  WriteTextAtomically(path, [&](std::ostream& out) {
+    const auto& cols = BiaxialCurveColumns();
+    for (size_t c = 0; c < cols.size(); ++c) out << (c ? "," : "") << cols[c];
+    out << "\n" << std::setprecision(10);
+    for (const auto& r : rows) {
+      for (size_t c = 0; c < r.size(); ++c) {
+        out << (c ? "," : "");
+        if (c == 0 || c + 1 == r.size())
+          out << static_cast<long long>(r[c]);
+        else
+          out << r[c];
+      }
+      out << "\n";
+    }
+  });
 }
 
 }  // namespace granprobe::cli

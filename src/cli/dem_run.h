@@ -2,6 +2,8 @@
 // command line, progress reporting, checkpoint files.
 #pragma once
 #include <cstdint>
+#include <filesystem>
+#include <vector>
 #include <memory>
 #include <string>
 
@@ -41,5 +43,10 @@ std::function<void(const State&)> MakeCheckpointWriter(const std::string& path, 
 // After a failed run: keeps the last periodic checkpoint (the bit-exact resume point) or, if
 // none was written, saves the final state there. Returns a note for the failure message.
 std::string SaveFailureState(const State& state, const std::string& path, bool checkpoint_written);
+
+// The biaxial test's outputs (biaxial and reproduce): the stop file name "q1.20.h5" and the
+// curve table (BiaxialCurveColumns, written atomically).
+std::string BiaxialStopName(double ratio);
+void WriteBiaxialCurve(const std::filesystem::path& path, const std::vector<std::vector<double>>& rows);
 
 }  // namespace granprobe::cli
