@@ -15,5 +15,6 @@ void RegisterEquilibrate(CLI::App& app);
 void RegisterProbe(CLI::App& app);
 void RegisterCampaign(CLI::App& app);
 void RegisterAnalyze(CLI::App& app);
+void RegisterReproduce(CLI::App& app);
 
 }  // namespace granprobe::cli

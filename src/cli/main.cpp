@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   cli::RegisterProbe(app);
   cli::RegisterCampaign(app);
   cli::RegisterAnalyze(app);
+  cli::RegisterReproduce(app);
   cli::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);
