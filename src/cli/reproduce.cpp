@@ -89,6 +89,10 @@ void RunReproduce(ReproduceArgs& a) {
     }
     ReproduceConfig k = config;
     k.assembly.kappa = kappa;
+    // The residual floor of a state read back from its file grows with K_N (forces K_N·δ with
+    // δ at the roundoff of the positions): 1.3e-9 P·d at κ = 10⁵. Above the configured κ the
+    // probe tolerance is scaled by κ/κ_config so that it stays the same distance above it.
+    if (kappa > config.assembly.kappa) k.probes.tol = config.probes.tol * kappa / config.assembly.kappa;
     k.kappa_scan.clear();
     k.crossval.points.clear();
     k.report.figures = false;

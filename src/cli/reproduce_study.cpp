@@ -176,26 +176,44 @@ StageOutput BiaxialStage(const ReproduceConfig& c, const fs::path& iso, const fs
 }
 
 // Stage 3: each stop polished to the probe tolerance (as `probe --polish`: DEM to 1e-8, then
-// the quasistatic Newton polish), stress-controlled at its own σ⃗₀.
+// the quasistatic Newton polish), stress-controlled at its own σ⃗₀, and checked as the probe
+// campaign will check it: read back from its file, contacts re-evaluated. A polish that lands
+// just under the tolerance can read back just above it (at κ = 10⁵: 1.3e-9 for a 1e-9 polish);
+// then the stop is polished again to a tenth of the tolerance.
 StageOutput EquilibrateStage(const ReproduceConfig& c, const fs::path& biaxial, const fs::path& dir,
                              const std::vector<std::string>& ids, const StudyOptions& o) {
   StageOutput out;
-  ProbeOptions po;
-  po.tol = c.probes.tol;
-  po.polish = true;
+  ProbeOptions check;
+  check.tol = c.probes.tol;
   for (const std::string& id : ids) {
     const State st = ReadState((biaxial / (id + ".h5")).string());
-    const ProbeStart start = PrepareProbeStart(st, po, /*compute_moduli=*/false);
-    State s0 = start.s0;
-    s0.provenance = MakeProvenance(st.provenance.seed);
-    WriteState(s0, (dir / (id + ".h5")).string());
+    const std::string file = (dir / (id + ".h5")).string();
+    ProbeStart start;
+    std::string retried;
+    for (double tol : {c.probes.tol, 0.1 * c.probes.tol}) {
+      ProbeOptions po = check;
+      po.tol = tol;
+      po.polish = true;
+      start = PrepareProbeStart(st, po, /*compute_moduli=*/false);
+      State s0 = start.s0;
+      s0.provenance = MakeProvenance(st.provenance.seed);
+      WriteState(s0, file);
+      try {
+        PrepareProbeStart(ReadState(file), check, /*compute_moduli=*/false);
+        break;
+      } catch (const InputError& e) {
+        if (tol < c.probes.tol) throw;
+        retried = e.what();
+      }
+    }
     out.outputs.push_back(id + ".h5");
-    json p = StateSummary(s0);
+    json p = StateSummary(ReadState(file));
     p["input_residual"] = start.input_residual;
     p["warnings"] = start.warnings;
+    if (!retried.empty()) p["repolished"] = retried;
     out.summary[id] = p;
     Say(o, "  " + id + " polished: residual " + std::to_string(start.input_residual) + " -> " +
-               std::to_string(p["max_force_residual"].get<double>()));
+               std::to_string(p["max_force_residual"].get<double>()) + (retried.empty() ? "" : " (polished twice)"));
   }
   return out;
 }
