@@ -2,7 +2,7 @@
 the force network (line width proportional to F_N) and, in red, the contacts that slide under
 the loading probe (the in-plane probe closest to alpha_NYC at its largest converged amplitude).
 
-    packing.py --data DIR --out DIR
+    packing.py --data DIR --out DIR [--dpi 110] [--only ID]
 
 Reads DIR/ID.disks.csv (x,y,r,rattler), ID.contacts.csv (x1,y1,x2,y2,fn,slides) and
 ID.cell.csv (h11,h12,h21,h22) for every ID and writes ID.png. Exit 3: no matplotlib.
@@ -19,7 +19,7 @@ def read(path):
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-def draw(data, out, ident):
+def draw(data, out, ident, dpi):
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.patches import Circle, Polygon
@@ -51,7 +51,7 @@ def draw(data, out, ident):
     ax.set_title("%s: %d disks, %d force-carrying contacts, %d sliding under the loading probe (red)"
                  % (ident, len(disks), len(contacts), len(slides)), fontsize=9)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, ident + ".png"), dpi=110)
+    fig.savefig(os.path.join(out, ident + ".png"), dpi=dpi)
     plt.close(fig)
 
 
@@ -59,6 +59,8 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True)
+    p.add_argument("--dpi", type=int, default=110)
+    p.add_argument("--only", default="")
     a = p.parse_args()
     try:
         import matplotlib
@@ -68,7 +70,9 @@ def main():
     matplotlib.use("Agg")
     for path in sorted(glob.glob(os.path.join(a.data, "*.disks.csv"))):
         ident = os.path.basename(path)[: -len(".disks.csv")]
-        draw(a.data, a.out, ident)
+        if a.only and ident != a.only:
+            continue
+        draw(a.data, a.out, ident, a.dpi)
         print("%s.png" % ident)
     return 0
 
