@@ -136,32 +136,8 @@ std::vector<size_t> Rows(const Csv& t, const std::string& state, const std::stri
   return out;
 }
 
-}  // namespace
-
-const char* ToString(Verdict v) {
-  switch (v) {
-    case Verdict::kReproduced: return "reproduced";
-    case Verdict::kNotReproduced: return "not reproduced";
-    case Verdict::kNotEvaluated: return "not evaluated";
-  }
-  return "?";
-}
-
-std::vector<PaperStatement> EvaluatePaperStatements(const std::string& analysis_dir) {
-  const fs::path dir(analysis_dir);
-  json analysis;
-  {
-    std::ifstream f(dir / "analysis.json");
-    Require(static_cast<bool>(f), (dir / "analysis.json").string() + ": cannot open");
-    analysis = json::parse(f);
-  }
-  const Csv records = ReadCsv(dir / "records.csv", true);
-  const Csv superposition = ReadCsv(dir / "superposition.csv", false);
-  std::vector<json> points;
-  for (const json& p : analysis.at("points"))
-    if (p.value("solver", "") == "quasistatic") points.push_back(p);
-  std::vector<PaperStatement> out;
-
+// The statements about the fits of the in-plane probes (analysis.json alone).
+void InPlaneStatements(const std::vector<json>& points, std::vector<PaperStatement>& out) {
   out.push_back(EveryPoint(
       {"flow_rule", "Flow rule: the plastic strain increments of all in-plane probes are aligned (one direction α_PFD), with a small spread",
        "RMS spread of the in-plane δε⃗ᴾ directions about α_PFD ≤ 5° at every point (the yield normal is resolved to < 1°)"},
@@ -208,6 +184,10 @@ std::vector<PaperStatement> EvaluatePaperStatements(const std::string& analysis_
                           std::isfinite(b) && std::isfinite(r), b > 1.0 && r > 1.0};
       }));
 
+}
+
+// The statements about the shear probes (records.csv for the first increment).
+void ShearStatements(const std::vector<json>& points, const Csv& records, std::vector<PaperStatement>& out) {
   // The paper's shear probes (and the moduli below) are at σ2/σ1 = 1.8: judged there, the
   // other points listed for reference.
   auto at18 = [](const json& p) { return std::abs(p.at("stress_ratio").get<double>() - 1.8) < 0.01; };
@@ -259,6 +239,11 @@ std::vector<PaperStatement> EvaluatePaperStatements(const std::string& analysis_
     out.push_back(s);
   }
 
+}
+
+// Coupling, superposition and sliding (records.csv, superposition.csv).
+void CouplingAndSlidingStatements(const std::vector<json>& points, const Csv& records, const Csv& superposition,
+                                  std::vector<PaperStatement>& out) {
   out.push_back(EveryPoint(
       {"coupling", "Out-of-plane and shear probes obey the in-plane flow rule (their in-plane δε⃗ᴾ along α_PFD)",
        "RMS deviation of the in-plane δε⃗ᴾ of the outofplane and shear probes from the α_PFD axis ≤ 5° at every point"},
@@ -328,6 +313,38 @@ std::vector<PaperStatement> EvaluatePaperStatements(const std::string& analysis_
         return PointCheck{"max " + Fmt(100 * worst, "%.2g") + " % (" + std::to_string(n_max) + " contacts)", true,
                           worst <= 1e-3};
       }));
+}
+
+}  // namespace
+
+
+const char* ToString(Verdict v) {
+  switch (v) {
+    case Verdict::kReproduced: return "reproduced";
+    case Verdict::kNotReproduced: return "not reproduced";
+    case Verdict::kNotEvaluated: return "not evaluated";
+  }
+  return "?";
+}
+
+std::vector<PaperStatement> EvaluatePaperStatements(const std::string& analysis_dir) {
+  const fs::path dir(analysis_dir);
+  json analysis;
+  {
+    std::ifstream f(dir / "analysis.json");
+    Require(static_cast<bool>(f), (dir / "analysis.json").string() + ": cannot open");
+    analysis = json::parse(f);
+  }
+  const Csv records = ReadCsv(dir / "records.csv", true);
+  const Csv superposition = ReadCsv(dir / "superposition.csv", false);
+  std::vector<json> points;
+  for (const json& p : analysis.at("points"))
+    if (p.value("solver", "") == "quasistatic") points.push_back(p);
+  std::vector<PaperStatement> out;
+
+  InPlaneStatements(points, out);
+  ShearStatements(points, records, out);
+  CouplingAndSlidingStatements(points, records, superposition, out);
   return out;
 }
 
