@@ -50,6 +50,20 @@ struct Pattern {
   }
 };
 
+// A CHOLMOD view of a column-major rows × cols array (not owned).
+cholmod_dense DenseView(const double* data, Eigen::Index rows, Eigen::Index cols) {
+  cholmod_dense d{};
+  d.nrow = rows;
+  d.ncol = cols;
+  d.nzmax = rows * cols;
+  d.d = rows;
+  d.x = const_cast<double*>(data);
+  d.z = nullptr;
+  d.xtype = CHOLMOD_REAL;
+  d.dtype = CHOLMOD_DOUBLE;
+  return d;
+}
+
 FactorInfo BadInput(const std::string& what) {
   FactorInfo info;
   info.status = FactorStatus::kFailure;
@@ -155,15 +169,7 @@ bool CholeskySolver::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const {
   const Impl& mc = *impl_;
   if (!mc.valid || b.rows() != static_cast<Eigen::Index>(mc.factor->n)) return false;
   Impl& m = const_cast<Impl&>(mc);
-  cholmod_dense rhs{};
-  rhs.nrow = b.rows();
-  rhs.ncol = b.cols();
-  rhs.nzmax = b.size();
-  rhs.d = b.rows();
-  rhs.x = const_cast<double*>(b.data());
-  rhs.z = nullptr;
-  rhs.xtype = CHOLMOD_REAL;
-  rhs.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense rhs = DenseView(b.data(), b.rows(), b.cols());
   cholmod_dense* sol = cholmod_solve(CHOLMOD_A, m.factor, &rhs, &m.common);
   if (!sol) return false;
   x->resize(b.rows(), b.cols());
@@ -176,15 +182,7 @@ bool CholeskySolver::SolveVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) c
   const Impl& mc = *impl_;
   if (!mc.valid || b.size() != static_cast<Eigen::Index>(mc.factor->n)) return false;
   Impl& m = const_cast<Impl&>(mc);
-  cholmod_dense rhs{};
-  rhs.nrow = b.size();
-  rhs.ncol = 1;
-  rhs.nzmax = b.size();
-  rhs.d = b.size();
-  rhs.x = const_cast<double*>(b.data());
-  rhs.z = nullptr;
-  rhs.xtype = CHOLMOD_REAL;
-  rhs.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense rhs = DenseView(b.data(), b.size(), 1);
   if (!cholmod_solve2(CHOLMOD_A, m.factor, &rhs, nullptr, &m.x, nullptr, &m.y, &m.e, &m.common) || !m.x) return false;
   x->resize(b.size());
   std::copy_n(static_cast<const double*>(m.x->x), b.size(), x->data());

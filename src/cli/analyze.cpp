@@ -36,9 +36,36 @@ extern char** environ;
 
 namespace granprobe::cli {
 
-namespace {
-
 namespace fs = std::filesystem;
+
+std::string RunPlotScript(const std::string& python, const fs::path& script, const std::vector<std::string>& args,
+                          const fs::path& log) {
+  if (!fs::is_regular_file(script)) return "no plot script " + script.filename().string();
+  std::vector<std::string> argv{python, script.string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (std::string& s : argv) cargv.push_back(s.data());
+  cargv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, python.c_str(), &actions, nullptr, cargv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return "cannot run " + python + " (" + std::strerror(rc) + ")";
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
+  std::ifstream f(log);
+  std::string line, last;
+  while (std::getline(f, line))
+    if (!line.empty()) last = line;
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 3) return python + " has no matplotlib (" + last + ")";
+  return script.filename().string() + " failed: " + last;
+}
+
+namespace {
 
 struct Inputs {
   std::vector<std::string> tables;   // probe tables, in order
@@ -127,37 +154,10 @@ std::string DrawFigures(const AnalyzeArgs& a, const std::string& python,
   const fs::path staging = fs::path(a.output) / ".figures.tmp";
   fs::remove_all(staging);
   fs::create_directories(staging);
-  const fs::path log = staging / "plot.log";
-  std::vector<std::string> argv{python,   script.string(), "--data",
-                                a.output, "--out",         staging.string()};
-  if (a.pdf) argv.push_back("--pdf");
-  if (!a.curve.empty()) argv.insert(argv.end(), {"--curve", a.curve});
-  std::vector<char*> cargv;
-  for (std::string& s : argv) cargv.push_back(s.data());
-  cargv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, python.c_str(), &actions, nullptr, cargv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  std::string reason;
-  int status = 0;
-  if (rc != 0) {
-    reason = "cannot run " + python + " (" + std::strerror(rc) + ")";
-  } else {
-    waitpid(pid, &status, 0);
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-      std::ifstream f(log);
-      std::string line, last;
-      while (std::getline(f, line))
-        if (!line.empty()) last = line;
-      reason = WIFEXITED(status) && WEXITSTATUS(status) == 3
-                   ? python + " has no matplotlib (" + last + ")"
-                   : "the plot scripts failed: " + last;
-    }
-  }
+  std::vector<std::string> args{"--data", a.output, "--out", staging.string()};
+  if (a.pdf) args.push_back("--pdf");
+  if (!a.curve.empty()) args.insert(args.end(), {"--curve", a.curve});
+  const std::string reason = RunPlotScript(python, script, args, staging / "plot.log");
   if (reason.empty()) {
     std::vector<fs::path> made;
     for (const auto& e : fs::directory_iterator(staging))

@@ -1,5 +1,6 @@
 // `granprobe analyze` as a function, for the commands that run it in-process (reproduce).
 #pragma once
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -25,5 +26,10 @@ struct AnalyzeArgs {
 // The whole command: checks, reads, analyses, writes analysis.json, the tables and figures
 // into a.output. InputError for bad input (nothing written), SolverFailure for moduli.
 void RunAnalyze(AnalyzeArgs& a);
+
+// Runs `python script args…` with stdout+stderr into `log`; "" on success, else why not
+// (exit code 3 of the scripts: no matplotlib).
+std::string RunPlotScript(const std::string& python, const std::filesystem::path& script,
+                          const std::vector<std::string>& args, const std::filesystem::path& log);
 
 }  // namespace granprobe::cli

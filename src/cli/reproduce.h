@@ -43,8 +43,4 @@ std::vector<std::string> WriteReproductionReport(const std::filesystem::path& ou
                                                  const StudyResult& main, const std::vector<StudyResult>& scan,
                                                  const std::string& python, bool quiet);
 
-// Runs `python script args…` with stdout+stderr into `log`; "" on success, else why not.
-std::string RunPlotScript(const std::string& python, const std::filesystem::path& script,
-                          const std::vector<std::string>& args, const std::filesystem::path& log);
-
 }  // namespace granprobe::cli

@@ -11,6 +11,7 @@
 
 #include "src/analysis/paper_statements.h"
 #include "src/cli/common.h"
+#include "src/cli/analyze.h"
 #include "src/cli/reproduce.h"
 #include "src/io/atomic_file.h"
 #include "src/model/error.h"
