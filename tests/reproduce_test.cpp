@@ -89,9 +89,16 @@ TEST(ReproduceStage, HashReuseAndPartialFolders) {
   };
   {
     StageRunner r(root);
-    EXPECT_FALSE(r.Run("a", json{{"x", 1}}, work).reused);
+    const StageRecord s = r.Run("a", json{{"x", 1}}, work);
+    EXPECT_FALSE(s.reused);
     EXPECT_TRUE(fs::exists(root / "a" / "out.txt"));
     EXPECT_FALSE(fs::exists(root / "a.partial"));
+    // The running executable is part of the key: a stage made by another build is redone.
+    EXPECT_EQ(BuildIdentity().size(), 16u);
+    EXPECT_NE(BuildIdentity(), std::string(GRANPROBE_VERSION));
+    EXPECT_EQ(s.hash, HashJson(json{{"stage", "a"}, {"version", GRANPROBE_VERSION}, {"build", BuildIdentity()},
+                                    {"inputs", json{{"x", 1}}}}));
+    EXPECT_NE(s.hash, HashJson(json{{"stage", "a"}, {"version", GRANPROBE_VERSION}, {"inputs", json{{"x", 1}}}}));
   }
   {
     StageRunner r(root);

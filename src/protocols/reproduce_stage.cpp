@@ -26,6 +26,28 @@ std::string HashJson(const json& j) {
   return buf;
 }
 
+const std::string& BuildIdentity() {
+  // The running executable's bytes, hashed once: a rebuild that changes the code changes it
+  // (a stage made by another build is redone), a re-run of the same build does not.
+  static const std::string id = [] {
+    std::ifstream f("/proc/self/exe", std::ios::binary);
+    if (!f) return std::string(GRANPROBE_VERSION);
+    std::uint64_t h = 1469598103934665603ULL;
+    char buf[1 << 16];
+    while (f.read(buf, sizeof buf) || f.gcount() > 0) {
+      for (std::streamsize k = 0; k < f.gcount(); ++k) {
+        h ^= static_cast<unsigned char>(buf[k]);
+        h *= 1099511628211ULL;
+      }
+      if (!f) break;
+    }
+    char out[20];
+    std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
+    return std::string(out);
+  }();
+  return id;
+}
+
 double ProcessCpuSeconds() {
   double total = 0;
   for (int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
@@ -83,7 +105,7 @@ StageRecord StageRunner::Run(const std::string& name, const json& inputs,
                              const std::function<StageOutput(const fs::path&)>& work) {
   StageRecord r;
   r.name = name;
-  const json hashed{{"stage", name}, {"version", GRANPROBE_VERSION}, {"inputs", inputs}};
+  const json hashed{{"stage", name}, {"version", GRANPROBE_VERSION}, {"build", BuildIdentity()}, {"inputs", inputs}};
   r.hash = HashJson(hashed);
   r.inputs = inputs;
   const fs::path folder = root_ / name, record = root_ / (name + ".json");

@@ -1,5 +1,6 @@
 // Stages of `granprobe reproduce` (issue 15): each stage's inputs (its part of the
-// configuration, the hashes of the stages it reads, the build version) are hashed into its
+// configuration, the hashes of the stages it reads, the build version and a hash of the
+// running executable, BuildIdentity(): a stage made by another build is redone) are hashed into its
 // record; a re-run reuses a stage whose record has the same hash and whose outputs are all
 // there, and redoes it otherwise (and then every stage downstream, whose inputs include its
 // hash). A stage runs in `NAME.partial/` and is renamed to `NAME/` when it has finished, so an
@@ -17,6 +18,9 @@ namespace granprobe {
 
 // FNV-1a 64 of the compact JSON text, as 16 hex digits (keys are sorted by nlohmann::json).
 std::string HashJson(const nlohmann::json& j);
+// A hash of the running executable's file (16 hex digits; the version string if it cannot be
+// read), computed once per process.
+const std::string& BuildIdentity();
 
 struct StageRecord {
   std::string name;
