@@ -20,13 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::RunCli;
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing::Slurp;
 
 // Lines of a CSV file after the header (or with it).
 std::vector<std::string> Lines(const fs::path& p) {

@@ -29,15 +29,10 @@
 namespace granprobe {
 namespace {
 
+using testing::Slurp;
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // probes.csv without its last column (`seconds`, the measured wall time of each row: the one
 // field that differs between runs).

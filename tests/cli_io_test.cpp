@@ -16,14 +16,9 @@
 namespace granprobe {
 namespace {
 
-namespace fs = std::filesystem;
+using testing::Slurp;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+namespace fs = std::filesystem;
 
 std::vector<std::string> Listing(const std::string& dir) {
   std::vector<std::string> names;

@@ -22,6 +22,8 @@
 namespace granprobe {
 namespace {
 
+using testing::Slurp;
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
@@ -70,13 +72,6 @@ double TimedRun(const std::string& args) {
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << args;
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 struct KillReport {

@@ -223,4 +223,11 @@ DisplacementComparison CompareDisplacements(const State& in, const State& a, con
   return c;
 }
 
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 }  // namespace granprobe::testing

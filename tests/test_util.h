@@ -47,6 +47,9 @@ void SetDatasetElement(const std::string& path, const std::string& dataset, std:
 // excepted), else the first fields that differ.
 std::string DifferentBits(const State& a, const State& b);
 
+// The whole file as bytes ("" if it cannot be read).
+std::string Slurp(const std::string& path);
+
 // Max over the input's non-rattlers of |u_a − u_b| (each with its mean translation removed)
 // and max |u_a|, displacements from `in` by nearest periodic image.
 struct DisplacementComparison {

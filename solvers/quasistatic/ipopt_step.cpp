@@ -38,13 +38,14 @@ Key MakeKey(int i, int j, const Int2& k) {
   return {i, j, k[0], k[1]};
 }
 
-// Complementarity residual of one contact (P·d): cone violation max(0, |F_T| − μF_N) and, for
-// a slip s, min(K_T|s|, distance to the cone on the side of the slip) (0 iff the slip is at the
-// cone, with the force opposing it: F_T = −sign(s)·μF_N).
-double Complementarity(double fn, double ft, double slip, double mu, double kt) {
-  double v = std::max(0.0, std::abs(ft) - mu * fn);
-  if (slip > 0) v = std::max(v, std::min(kt * slip, mu * fn + ft));
-  if (slip < 0) v = std::max(v, std::min(-kt * slip, mu * fn - ft));
+// Complementarity residual of one contact (P·d) with friction limit `limit` (μF_N, or a
+// frozen threshold): cone violation max(0, |F_T| − limit) and, for a slip s, min(K_T|s|,
+// distance to the cone on the side of the slip) (0 iff the slip is at the cone, with the force
+// opposing it: F_T = −sign(s)·limit).
+double Complementarity(double limit, double ft, double slip, double kt) {
+  double v = std::max(0.0, std::abs(ft) - limit);
+  if (slip > 0) v = std::max(v, std::min(kt * slip, limit + ft));
+  if (slip < 0) v = std::max(v, std::min(-kt * slip, limit - ft));
   return v;
 }
 
@@ -104,7 +105,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   if (frozen) {
     Evaluation e0;
     sys.Evaluate(Eigen::VectorXd::Zero(sys.num_dofs()), ResidualOptions{}, &e0, nullptr);
-    for (const ContactEvaluation& ce : e0.contacts) thresholds.push_back(ce.active ? p.mu * ce.fn : 0.0);
+    thresholds = quasistatic::FrictionThresholds(e0, p.mu);
   }
   // The friction limit of contact k at normal force fn.
   auto limit = [&](size_t k, double fn) { return frozen ? thresholds[k] : p.mu * fn; };
@@ -193,8 +194,7 @@ SubstepOutcome SolveSubstepIpopt(const State& reference, const StepLoad& load, c
   for (size_t k = 0; k < forces.size(); ++k) {
     const auto& f = forces[k];
     if (!f.active) continue;
-    out.gap = std::max(out.gap, Complementarity(frozen ? thresholds[k] : f.fn, f.ft, slip[k], frozen ? 1.0 : p.mu, p.kt) /
-                                    pressure);
+    out.gap = std::max(out.gap, Complementarity(limit(k, f.fn), f.ft, slip[k], p.kt) / pressure);
     out.gap_objective +=
         std::max(slip[k], 0.0) * (limit(k, f.fn) + f.ft) + std::max(-slip[k], 0.0) * (limit(k, f.fn) - f.ft);
   }

@@ -227,6 +227,12 @@ SparseMatrix Symmetric(const SparseMatrix& j) {
   return s;
 }
 
+std::vector<double> FrictionThresholds(const Evaluation& ev, double mu) {
+  std::vector<double> s(ev.contacts.size(), 0.0);
+  for (size_t k = 0; k < s.size(); ++k) s[k] = ev.contacts[k].active ? mu * ev.contacts[k].fn : 0.0;
+  return s;
+}
+
 Eigen::VectorXd PredictedStart(const ResidualSystem& sys, const SubstepGuess& guess) {
   const State& ref = sys.reference();
   if (!guess.previous || static_cast<int>(guess.previous->du.size()) != ref.NumDisks()) return {};

@@ -34,13 +34,6 @@ class CpuTimer {
   double t0_;
 };
 
-// The friction thresholds at an evaluation: s_c = μF_N (0 for an open contact).
-std::vector<double> Thresholds(const Evaluation& ev, double mu) {
-  std::vector<double> s(ev.contacts.size(), 0.0);
-  for (size_t k = 0; k < s.size(); ++k) s[k] = ev.contacts[k].active ? mu * ev.contacts[k].fn : 0.0;
-  return s;
-}
-
 // Contacts on their Coulomb limit up to a relative margin (the trial beyond the cone by at
 // most margin·limit): their sticking element, the stiffer side of the kink, is taken in the
 // tangent. At the start of a sub-step the contacts that slid into the reference sit exactly
@@ -396,7 +389,7 @@ SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int
 // global step approaches. Leaves the exact evaluation at the new x in *ev.
 void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, const ResidualOptions& exact,
                     const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
-  const std::vector<double> s = exact.thresholds ? *exact.thresholds : Thresholds(*ev, sys.reference().params.mu);
+  const std::vector<double> s = exact.thresholds ? *exact.thresholds : FrictionThresholds(*ev, sys.reference().params.mu);
   ResidualOptions local = exact;
   local.thresholds = &s;
   local.symmetric = true;
@@ -432,7 +425,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   // options.frozen_thresholds: the thresholds of the start, kept (the convex problem).
   std::vector<double> fixed_thresholds;
   if (o.frozen_thresholds) {
-    fixed_thresholds = Thresholds(ev, mu);
+    fixed_thresholds = FrictionThresholds(ev, mu);
     exact.thresholds = &fixed_thresholds;
     sys->Evaluate(x, exact, &ev, nullptr);
   }
@@ -491,7 +484,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     if (it == o.max_iterations) break;
 
     // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
-    const std::vector<double> s = o.frozen_thresholds ? fixed_thresholds : Thresholds(ev, mu);
+    const std::vector<double> s = o.frozen_thresholds ? fixed_thresholds : FrictionThresholds(ev, mu);
     int kinks = 0;
     std::vector<char> mask =
         KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
