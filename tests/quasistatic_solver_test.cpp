@@ -103,10 +103,15 @@ TEST(QuasistaticLattice, SingleContactPastTheCoulombLimitSlipsAnalytically) {
   const double fn = st.contacts[0].fn;
   const double a = st.Branch(st.contacts[0]).norm();
   const double onset = mu * fn / (st.params.kt * a);
+  // The horizontal family (a third of the contacts) starts sliding at once. Solved in one
+  // sub-step, the indeterminacy below lets the solver put the whole slip on two thirds of the
+  // rows (measured: 24 of 36 contacts slid, 1.5 times the slip each); sub-steps halved while
+  // more than 10 % of the contacts change status follow the onset and share it evenly.
+  QuasistaticOptions o = Options(1e-9);
+  o.max_status_change_fraction = 0.1;
   for (double factor : {0.5, 1.5, 1.8}) {
     const double e = factor * onset;
-    const StepResult r =
-        SolveStep(st, MixedStep({false, false, false}, Vec3::Zero(), Vec3(0, 0, std::sqrt(2.0) * e)), Options(1e-9));
+    const StepResult r = SolveStep(st, MixedStep({false, false, false}, Vec3::Zero(), Vec3(0, 0, std::sqrt(2.0) * e)), o);
     ASSERT_TRUE(r.summary.ok()) << r.summary.FullReport();
     const double expected = factor > 1 ? 1.5 * (a * e - mu * fn / st.params.kt) : 0.0;
     // Individual slips are indeterminate: once the horizontal contacts slide, rows can

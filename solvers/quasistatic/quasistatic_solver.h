@@ -67,7 +67,7 @@ struct QuasistaticOptions {
   int max_substeps = 100000;     // total sub-steps of one step before kNoConvergence (> 0)
   // Halve a sub-step when more than this fraction of the contacts change status (stick/slide,
   // open/closed) in it; grow (×2) after `grow_after` easy sub-steps. In [0, 1].
-  double max_status_change_fraction = 0.1;
+  double max_status_change_fraction = 0.3;
   // Status-change halvings stop at 2^−max_status_halvings of the step (a lattice where a whole
   // family of contacts slides at once cannot be resolved by halving). In [0, max_halvings].
   int max_status_halvings = 4;

@@ -403,6 +403,18 @@ void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, con
                  local_iterations, Measure(sys, *ev, sys.reference().params.pressure).max);
 }
 
+// Trace (verbosity 3): the contacts of disk i at an evaluation, with their kink mask.
+void TraceDiskContacts(const ResidualSystem& sys, const Evaluation& ev, const std::vector<char>& mask, int i) {
+  for (size_t k = 0; i >= 0 && k < sys.contacts().size(); ++k) {
+    const ResidualContact& c = sys.contacts()[k];
+    if (c.i != i && c.j != i) continue;
+    const ContactEvaluation& ce = ev.contacts[k];
+    std::fprintf(stderr, "      contact %d-%d: active %d, F_N %.4e, F_T %.4e, slip %.3e, delta %.3e, sliding %d, stiff side %d\n",
+                 c.i, c.j, static_cast<int>(ce.active), ce.fn, ce.ft, ce.slip, ce.delta, static_cast<int>(ce.sliding),
+                 static_cast<int>(mask[k]));
+  }
+}
+
 }  // namespace
 
 SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
@@ -470,6 +482,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       }
       if ((added > 0 || !join.empty()) && structural_changes < 50) {
         ++structural_changes;
+        if (o.verbosity >= 2)
+          std::fprintf(stderr, "    structural change at residual %.3e: %d contacts formed, %zu disks rejoin%s%s\n", nm.max,
+                       added, join.size(), join.empty() ? "" : ", the first ",
+                       join.empty() ? "" : std::to_string(join[0]).c_str());
         res.rejoined += static_cast<int>(join.size());
         rebuild(join);
         if (!join.empty()) {  // the contacts the rejoined disks make
@@ -488,6 +504,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     int kinks = 0;
     std::vector<char> mask =
         KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
+    if (o.verbosity >= 3) TraceDiskContacts(*sys, ev, mask, nm.worst_disk);
     ResidualOptions frozen = exact;
     frozen.thresholds = &s;
     frozen.symmetric = true;
@@ -691,8 +708,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     }
     if (o.verbosity >= 2)
       std::fprintf(stderr,
-                   "    it %d: residual %.3e, sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
-                   it, nm.max, eh.n_sliding, kinks, shifted, newton ? "newton" : stalled ? "frozen, frozen line" : "frozen", krylov, lsr.step,
+                   "    it %d: residual %.3e (disk %d), sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
+                   it, nm.max, nm.worst_disk, eh.n_sliding, kinks, shifted, newton ? "newton" : stalled ? "frozen, frozen line" : "frozen", krylov, lsr.step,
                    lsr.evaluations);
     res.iterations = it + 1;
     prev_residual = nm.max;
