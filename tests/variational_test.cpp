@@ -338,5 +338,45 @@ TEST(SubstepMethods, VariationalAndSemismoothAgree) {
   EXPECT_THROW(ParseSubstepMethod("newton"), InputError);
 }
 
+// A step whose sub-steps fail down to the smallest length is tried once more from its start
+// with fine sub-steps (QuasistaticOptions::restart_substeps) before it is reported failed.
+// Forced here with 6 Newton iterations per sub-step and two halvings: the whole load takes
+// 10 iterations in one sub-step, and a quarter of it still more than 6 (the contact that forms
+// at about half the load costs a rebuild), so the first attempt fails at 1/4; sixteenths of
+// the load, halved where that contact forms, converge.
+TEST(SubstepMethods, FailedStepRestartsWithFineSubsteps) {
+  const State& st = testing::QsPacking();
+  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
+  QuasistaticOptions o;
+  o.tol = 1e-10;
+  const StepResult reference = SolveStep(st, control, o);
+  ASSERT_TRUE(reference.summary.ok()) << reference.summary.FullReport();
+  o.max_iterations = 6;
+  o.max_halvings = 2;
+  o.max_status_halvings = 2;
+  o.grow_after = 1000;  // the restarted sub-steps keep their length (growth would bring back the failing ones)
+  o.restart_substeps = 0;
+  const StepResult off = SolveStep(st, control, o);
+  std::printf("no restart: %s\n", off.summary.BriefReport().c_str());
+  EXPECT_FALSE(off.summary.ok());
+  o.restart_substeps = 16;
+  const StepResult on = SolveStep(st, control, o);
+  std::printf("restart: %s\n", on.summary.BriefReport().c_str());
+  for (const std::string& w : on.summary.warnings) std::printf("  warning: %s\n", w.c_str());
+  ASSERT_TRUE(on.summary.ok()) << on.summary.FullReport();
+  ASSERT_EQ(on.summary.warnings.size(), 1u);
+  EXPECT_NE(on.summary.warnings[0].find("restarted from the start of the step with sub-steps of 1/16"), std::string::npos);
+  EXPECT_LT(on.summary.residuals.Max(), 1e-10);
+  // The restarted path counts only its own sub-steps, and its answer is the reference's up to
+  // the path dependence of friction over different sub-step sequences.
+  EXPECT_GE(on.summary.n_substeps, 4);
+  const double rel = (on.strain - reference.strain).norm() / reference.strain.norm();
+  std::printf("  |deps_restart - deps_reference| / |deps| = %.3e (%d against %d sub-steps)\n", rel, on.summary.n_substeps,
+              reference.summary.n_substeps);
+  EXPECT_LT(rel, 1e-3);
+  o.restart_substeps = -1;
+  EXPECT_THROW(SolveStep(st, control, o), InputError);
+}
+
 }  // namespace
 }  // namespace granprobe

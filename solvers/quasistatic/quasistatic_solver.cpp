@@ -116,13 +116,14 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   State cur = start;
   std::vector<bool> rattler = rattler0;
   double t = 0, dt = 1.0 / o.initial_substeps;
-  const double min_dt = std::ldexp(1.0, -o.max_halvings);
+  double min_dt = std::ldexp(1.0, -o.max_halvings);
   const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
   int rejected_in_row = 0;  // consecutive rejected sub-steps (retry watchdog)
   std::vector<int> flips;   // per disk: left / rejoined the system in the accepted sub-steps
   bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
+  bool restarted = false;  // the step was restarted from its start (restart_substeps)
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
   std::vector<Vec3> imbalance;  // per disk: residual rows of `start` at its own stress
@@ -251,7 +252,29 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         }
       }
       ++s.n_rejected_substeps;
-      if (dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure) {
+      const bool exhausted = dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure;
+      if (exhausted && !restarted && o.restart_substeps > 0 && sub.status != StepSummary::Status::kFailure) {
+        // Once more from the start of the step, with fine sub-steps (QuasistaticOptions::
+        // restart_substeps): the accepted part of the path is discarded, its work counted.
+        restarted = true;
+        s.warnings.push_back("no convergence at load fraction " + FormatNumber(t) + " (sub-step " + FormatNumber(dt) +
+                             "): " + sub.message + "; restarted from the start of the step with sub-steps of 1/" +
+                             std::to_string(o.restart_substeps));
+        if (o.verbosity >= 1) std::fprintf(stderr, "  restart from the start of the step: %s\n", s.warnings.back().c_str());
+        cur = start;
+        rattler = rattler0;
+        t = 0;
+        dt = 1.0 / o.restart_substeps;
+        min_dt /= o.restart_substeps;  // as many halvings below the new length
+        easy = stuck = rejected_in_row = 0;
+        flips.clear();
+        unloaded = false;
+        last_valid = false;
+        r.slips.clear();
+        s.n_substeps = s.n_rattlers_removed = s.n_rattlers_rejoined = s.n_mechanism_disks = 0;
+        continue;
+      }
+      if (exhausted) {
         s.status = sub.status;
         if (sub.status == StepSummary::Status::kNoConvergence &&
             quasistatic::NegativePivots(cur, rattler, load, o) > 0)

@@ -65,6 +65,12 @@ struct QuasistaticOptions {
   int initial_substeps = 1;      // sub-steps a step starts with (≥ 1)
   int max_halvings = 14;         // a sub-step is halved at most this many times (≥ 0)
   int max_substeps = 100000;     // total sub-steps of one step before kNoConvergence (> 0)
+  // A step whose sub-step fails at the smallest length (2^−max_halvings) is tried once more
+  // from its start, with sub-steps of 1/restart_substeps of it: near the peak the sub-step
+  // sequence decides where Newton lands (docs/quasistatic.md), and another sequence gets
+  // through where the first was stopped; it may halve max_halvings times below its new
+  // length. Only then is the step reported failed. 0: off.
+  int restart_substeps = 64;     // ≥ 0
   // Halve a sub-step when more than this fraction of the contacts change status (stick/slide,
   // open/closed) in it; grow (×2) after `grow_after` easy sub-steps. In [0, 1].
   double max_status_change_fraction = 0.3;

@@ -60,6 +60,7 @@ void QuasistaticOptions::Validate() const {
   Require(std::isfinite(tol) && tol > 0, Field("tol", tol, "must be > 0"));
   Require(max_iterations > 0, Field("max_iterations", max_iterations, "must be > 0"));
   Require(initial_substeps >= 1, Field("initial_substeps", initial_substeps, "must be >= 1"));
+  Require(restart_substeps >= 0, Field("restart_substeps", restart_substeps, "must be >= 0"));
   Require(max_halvings >= 0 && max_halvings <= 50, Field("max_halvings", max_halvings, "must be in [0, 50]"));
   Require(max_status_halvings >= 0 && max_status_halvings <= max_halvings,
           Field("max_status_halvings", max_status_halvings, "must be in [0, max_halvings]"));

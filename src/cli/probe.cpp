@@ -147,6 +147,10 @@ void RegisterProbe(CLI::App& app) {
   cmd->add_option("--substeps", args->options.quasistatic.initial_substeps,
                   "quasistatic: sub-steps a path segment starts with")
       ->capture_default_str();
+  cmd->add_option("--qs-restart-substeps", args->options.quasistatic.restart_substeps,
+                  "quasistatic: a segment that fails at the smallest sub-step is tried once more from its start "
+                  "with sub-steps of 1/N of it (0: off)")
+      ->capture_default_str();
   cmd->add_flag("--json", args->json, "machine-readable summary");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
   cmd->callback([args] { RunProbeCommand(*args); });
