@@ -415,6 +415,159 @@ void TraceDiskContacts(const ResidualSystem& sys, const Evaluation& ev, const st
   }
 }
 
+// Inexact Newton forcing term (Eisenstat–Walker, choice 2): η = 0.9·(|r_k|/|r_k−1|)²,
+// safeguarded, in [0.1·tol/|r|, 0.1] — no more accuracy than the last step to tol needs.
+double ForcingTerm(double residual, double prev_residual, double tol, double* prev_eta) {
+  double eta = 0.1;
+  if (prev_residual > 0) {
+    eta = 0.9 * std::pow(residual / prev_residual, 2);
+    if (0.9 * *prev_eta * *prev_eta > 0.1) eta = std::max(eta, 0.9 * *prev_eta * *prev_eta);
+    eta = std::min(eta, 0.1);
+  }
+  eta = std::max(eta, std::min(0.1, 0.1 * tol / residual));
+  *prev_eta = eta;
+  return eta;
+}
+
+// One Newton system J·d = −r of an iteration: right-preconditioned GMRES by the kept factor,
+// the stress rows weighted by 1/A, to the forcing term; iterations counted and timed.
+struct KrylovSolve {
+  const Eigen::VectorXd& rhs;
+  Eigen::VectorXd weights;
+  double eta;
+  int max_iterations;
+  VariationalSolvers& ls;
+  int operator()(const SparseMatrix& j, Eigen::VectorXd* d, bool* ok) const {
+    auto precond = [this](const Eigen::VectorXd& v, Eigen::VectorXd* z) { return ls.cholesky.SolveVector(v, z); };
+    CpuTimer timer(&ls.cpu_krylov);
+    const int n = Gmres(j, rhs, weights, precond, eta, max_iterations, d, ok, &ls.gmres);
+    ls.krylov_iterations += n;
+    return n;
+  }
+};
+
+// Kink consistency of a stalled Newton iteration (its max residual no better than 0.9 of its
+// value 4 iterations back): contacts near a kink cycle between their elements, each step
+// overshooting into the other side. A contact that slides at x but sticks at x + d takes the
+// sticking element in the tangent (exact_mask) and the direction is recomputed, until the
+// elements agree with the side the step goes to (at most 3 times). Updates *d and *krylov.
+void StiffenNewtonKinks(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& exact,
+                        const ResidualOptions& tangent, const Evaluation& ev, const Shift& shift, const KrylovSolve& solve,
+                        int verbosity, std::vector<char>* exact_mask, Evaluation* eh, SparseMatrix* jac,
+                        Eigen::VectorXd* d, int* krylov) {
+  for (int pass = 0; pass < 3; ++pass) {
+    Evaluation e1;
+    sys.Evaluate(x + *d, exact, &e1, nullptr);
+    const int flipped = StiffenCrossedKinks(ev, e1, exact_mask);
+    if (verbosity >= 2) std::fprintf(stderr, "      newton kink consistency: %d contacts to the stiff side\n", flipped);
+    if (flipped == 0) break;
+    {
+      CpuTimer timer(&solve.ls.cpu_assemble);
+      sys.Evaluate(x, tangent, eh, jac);
+    }
+    AddShiftInPlace(shift, jac);
+    Eigen::VectorXd d2;
+    bool ok2 = false;
+    *krylov = solve(*jac, &d2, &ok2);
+    if (!ok2) break;
+    *d = d2;
+  }
+}
+
+// The Newton step when it is no descent direction of the potential (the non-associated
+// tangent can make r·J⁻¹r negative): backtracked on the merit ½|W r|², for which it is a
+// descent direction, while it decreases that merit. Returns the step taken (x and *ev
+// updated), or 0 (nothing changed).
+double NewtonOnMerit(const ResidualSystem& sys, const ResidualOptions& exact, double merit0, double pressure,
+                     const Eigen::VectorXd& d, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
+  Evaluation et;
+  for (double a = 1; a >= 0.25; a *= 0.5) {
+    {
+      CpuTimer timer(&ls.cpu_evaluate);
+      sys.Evaluate(x + a * d, exact, &et, nullptr);
+    }
+    if (Measure(sys, et, pressure).merit <= (1 - 2e-4 * a) * merit0) {
+      x += a * d;
+      *ev = std::move(et);
+      return a;
+    }
+  }
+  return 0;
+}
+
+// Kink consistency of a stalled frozen iteration (a two-cycle of frozen steps): a contact
+// that slides at x has no tangential stiffness in H, but if the full step brings it back
+// inside its cone the potential along the step has its sticking curvature, and the step
+// overshoots — the line search then stops short, and the next step goes back. Such contacts
+// take the stiff side (mask) and H is refactored, until the elements agree with the side
+// the step goes to (at most 3 times). Updates *d, *h, *eh, *shift and *fi.
+void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, const Eigen::VectorXd& x,
+                        const ResidualOptions& exact, const ResidualOptions& frozen, const std::vector<double>& s,
+                        const Evaluation& ev, const Eigen::VectorXd& rhs, const std::vector<signed char>& elements,
+                        const QuasistaticOptions& o, VariationalSolvers& ls, std::vector<char>* mask, Evaluation* eh,
+                        SparseMatrix* h, Shift* shift, FactorInfo* fi, Eigen::VectorXd* d) {
+  const double pressure = sys.reference().params.pressure;
+  ResidualOptions fz = exact;
+  fz.thresholds = &s;
+  for (int pass = 0; pass < 3; ++pass) {
+    Evaluation e1;
+    sys.Evaluate(x + *d, fz, &e1, nullptr);
+    const int flipped = StiffenCrossedKinks(*eh, e1, mask);
+    if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
+    if (flipped == 0) break;
+    {
+      CpuTimer timer(&ls.cpu_assemble);
+      sys.Evaluate(x, frozen, eh, h);
+    }
+    std::vector<int> ignored;
+    *shift = DiskShifts(sys, *h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
+    *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
+    ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
+    Eigen::MatrixXd out;
+    if (!fi->ok() || !ls.cholesky.Solve(rhs, &out)) break;
+    *d = out.col(0);
+  }
+}
+
+// At an iterate within tolerance: the contacts that formed (overlapping pairs not yet in the
+// system) and the rattlers wedged or stuck between non-rattlers join the system (`rebuild`,
+// at most 50 times per sub-step), and Newton goes on; otherwise the sub-step has converged.
+// With frozen thresholds a changed contact set is a failure (the convex problem is on the
+// start's contacts; *res says so).
+enum class AtTolerance { kConverged, kRebuilt, kFailed };
+template <class Rebuild>
+AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
+                             const ResidualOptions& exact, const QuasistaticOptions& o, int min_contacts, double residual,
+                             Builder& builder, int* structural_changes, SubstepResult* res, Rebuild&& rebuild) {
+  const double pressure = sys->reference().params.pressure;
+  std::vector<int> join;
+  const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
+  if (join.empty()) {
+    State separated = sys->ApplySolution(x, exact);
+    SeparateRattlers(separated, builder.rattler());
+    join = StuckRattlers(separated, builder.rattler(), 0.1 * o.tol * pressure);
+  }
+  if (!o.remove_rattlers) join.clear();
+  if ((added > 0 || !join.empty()) && o.frozen_thresholds) {
+    res->status = StepSummary::Status::kFailure;
+    res->message = "frozen thresholds: the contact set changed (" + std::to_string(added) + " formed, " +
+                   std::to_string(join.size()) + " disks rejoined); the convex problem is on the start's contacts";
+    return AtTolerance::kFailed;
+  }
+  if ((added == 0 && join.empty()) || *structural_changes >= 50) return AtTolerance::kConverged;
+  ++*structural_changes;
+  if (o.verbosity >= 2)
+    std::fprintf(stderr, "    structural change at residual %.3e: %d contacts formed, %zu disks rejoin%s%s\n", residual,
+                 added, join.size(), join.empty() ? "" : ", the first ", join.empty() ? "" : std::to_string(join[0]).c_str());
+  res->rejoined += static_cast<int>(join.size());
+  rebuild(join);
+  if (!join.empty()) {  // the contacts the rejoined disks make
+    std::vector<int> ignored;
+    if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
+  }
+  return AtTolerance::kRebuilt;
+}
+
 }  // namespace
 
 SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
@@ -466,34 +619,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
     if (nm.max < o.tol || at_floor) {
-      std::vector<int> join;
-      const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
-      if (join.empty()) {
-        State separated = sys->ApplySolution(x, exact);
-        SeparateRattlers(separated, builder.rattler());
-        join = StuckRattlers(separated, builder.rattler(), 0.1 * o.tol * pressure);
-      }
-      if (!o.remove_rattlers) join.clear();
-      if ((added > 0 || !join.empty()) && o.frozen_thresholds) {
-        res.status = StepSummary::Status::kFailure;
-        res.message = "frozen thresholds: the contact set changed (" + std::to_string(added) + " formed, " +
-                      std::to_string(join.size()) + " disks rejoined); the convex problem is on the start's contacts";
-        return res;
-      }
-      if ((added > 0 || !join.empty()) && structural_changes < 50) {
-        ++structural_changes;
-        if (o.verbosity >= 2)
-          std::fprintf(stderr, "    structural change at residual %.3e: %d contacts formed, %zu disks rejoin%s%s\n", nm.max,
-                       added, join.size(), join.empty() ? "" : ", the first ",
-                       join.empty() ? "" : std::to_string(join[0]).c_str());
-        res.rejoined += static_cast<int>(join.size());
-        rebuild(join);
-        if (!join.empty()) {  // the contacts the rejoined disks make
-          std::vector<int> ignored;
-          if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
-        }
-        continue;
-      }
+      const AtTolerance next =
+          CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes, &res, rebuild);
+      if (next == AtTolerance::kFailed) return res;
+      if (next == AtTolerance::kRebuilt) continue;
       converged = true;
       break;
     }
@@ -539,7 +668,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
     const Eigen::VectorXd rhs = -ev.residual;
-    auto precond = [&ls](const Eigen::VectorXd& v, Eigen::VectorXd* z) { return ls.cholesky.SolveVector(v, z); };
     Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
     for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
     Eigen::VectorXd d;
@@ -551,59 +679,18 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       // rotation is then arbitrary to first order; the shift keeps it at the size of the
       // frozen-threshold step instead of letting GMRES make it large.
       AddShiftInPlace(shift, &jac);
-      const SparseMatrix& js = jac;
-      // Inexact Newton (Eisenstat–Walker, choice 2): η = 0.9·(|r_k|/|r_k−1|)², safeguarded,
-      // in [0.1·tol/|r|, 0.1] — no more accuracy than the last step to tol needs.
-      double eta = 0.1;
-      if (prev_residual > 0) {
-        eta = 0.9 * std::pow(nm.max / prev_residual, 2);
-        if (0.9 * prev_eta * prev_eta > 0.1) eta = std::max(eta, 0.9 * prev_eta * prev_eta);
-        eta = std::min(eta, 0.1);
-      }
-      eta = std::max(eta, std::min(0.1, 0.1 * o.tol / nm.max));
-      prev_eta = eta;
-      {
-        CpuTimer timer(&ls.cpu_krylov);
-        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok, &ls.gmres);
-      }
-      ls.krylov_iterations += krylov;
+      const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, &prev_eta), o.max_krylov_iterations,
+                              ls};
+      krylov = solve(jac, &d, &gmres_ok);
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
-        reuse = false;
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
-        CpuTimer timer(&ls.cpu_krylov);
-        krylov = Gmres(js, rhs, weights, precond, eta, o.max_krylov_iterations, &d, &gmres_ok, &ls.gmres);
-        ls.krylov_iterations += krylov;
+        krylov = solve(jac, &d, &gmres_ok);
       }
       if (!gmres_ok || krylov > o.refactor_krylov_iterations) ls.force_refactor = true;
-      // Stalled Newton (the max residual no better than 0.9 of its value 4 iterations back):
-      // contacts near a kink cycle between their elements, each step overshooting into the
-      // other side. A contact that slides at x but sticks at x + d takes the sticking element
-      // and the direction is recomputed, until the elements agree with the side the step
-      // goes to (at most 3 times).
-      if (gmres_ok && Stalled(res.history)) {
-        for (int pass = 0; pass < 3; ++pass) {
-          Evaluation e1;
-          sys->Evaluate(x + d, exact, &e1, nullptr);
-          const int flipped = StiffenCrossedKinks(ev, e1, &exact_mask);
-          if (o.verbosity >= 2) std::fprintf(stderr, "      newton kink consistency: %d contacts to the stiff side\n", flipped);
-          if (flipped == 0) break;
-          {
-            CpuTimer timer(&ls.cpu_assemble);
-            sys->Evaluate(x, tangent, &eh, &jac);
-          }
-          AddShiftInPlace(shift, &jac);
-          const SparseMatrix& js2 = jac;
-          Eigen::VectorXd d2;
-          bool ok2 = false;
-          CpuTimer timer(&ls.cpu_krylov);
-          krylov = Gmres(js2, rhs, weights, precond, eta, o.max_krylov_iterations, &d2, &ok2, &ls.gmres);
-          ls.krylov_iterations += krylov;
-          if (!ok2) break;
-          d = d2;
-        }
-      }
+      if (gmres_ok && Stalled(res.history))
+        StiffenNewtonKinks(*sys, x, exact, tangent, ev, shift, solve, o.verbosity, &exact_mask, &eh, &jac, &d, &krylov);
     }
     // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
     // definite), and the yardstick of the Newton direction, which the non-associated tangent
@@ -627,27 +714,12 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                            d.head(nd).cwiseAbs().maxCoeff() <= o.newton_length_ratio * frozen_length;
     bool newton = newton_ok && ev.residual.dot(d) < 0;
     if (newton_ok && !newton) {
-      // Not a descent direction of the potential (the non-associated tangent can make
-      // r·J⁻¹r negative): the Newton step, backtracked on the merit ½|W r|² for which it is
-      // a descent direction, while it decreases that merit; otherwise the frozen direction.
-      const double merit0 = nm.merit;
-      Evaluation et;
-      for (double a = 1; a >= 0.25; a *= 0.5) {
-        {
-          CpuTimer timer(&ls.cpu_evaluate);
-          sys->Evaluate(x + a * d, exact, &et, nullptr);
-        }
-        if (Measure(*sys, et, pressure).merit <= (1 - 2e-4 * a) * merit0) {
-          if (o.verbosity >= 2)
-            std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
-                         nm.max, eh.n_sliding, krylov, a);
-          x += a * d;
-          ev = std::move(et);
-          newton = true;
-          break;
-        }
-      }
-      if (newton) {
+      // Not a descent direction of the potential: the Newton step on the merit, if it
+      // decreases it; otherwise the frozen direction.
+      if (const double a = NewtonOnMerit(*sys, exact, nm.merit, pressure, d, x, &ev, ls); a > 0) {
+        if (o.verbosity >= 2)
+          std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
+                       nm.max, eh.n_sliding, krylov, a);
         res.iterations = it + 1;
         prev_residual = nm.max;
         continue;
@@ -661,32 +733,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // line search on Π_s (below): a descent step of the convex problem.
     const bool stalled = !newton && Stalled(res.history);
     if (stalled) {
-      // Kink consistency (stalled frozen steps): a contact that slides at x has no
-      // tangential stiffness in H, but if the full step brings it back inside its cone the
-      // potential along the step has its sticking curvature, and the step overshoots — the
-      // line search then stops short, and the next step goes back (the two-cycle). Such
-      // contacts take the stiff side and the direction is recomputed, until the elements
-      // agree with the side the step goes to (at most 3 times).
-      ResidualOptions fz = exact;
-      fz.thresholds = &s;
-      for (int pass = 0; pass < 3; ++pass) {
-        Evaluation e1;
-        sys->Evaluate(x + d, fz, &e1, nullptr);
-        const int flipped = StiffenCrossedKinks(eh, e1, &mask);
-        if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
-        if (flipped == 0) break;
-        {
-          CpuTimer timer(&ls.cpu_assemble);
-          sys->Evaluate(x, frozen, &eh, &h);
-        }
-        std::vector<int> ignored;
-        shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
-        fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
-        ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
-        Eigen::MatrixXd out;
-        if (!fi.ok() || !ls.cholesky.Solve(rhs, &out)) break;
-        d = out.col(0);
-      }
+      StiffenFrozenKinks(*sys, system_id, x, exact, frozen, s, ev, rhs, elements, o, ls, &mask, &eh, &h, &shift, &fi, &d);
       if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     }
     ++res.linear_solves;
