@@ -367,9 +367,9 @@ TEST(SubstepMethods, FailedStepRestartsWithFineSubsteps) {
   ASSERT_EQ(on.summary.warnings.size(), 1u);
   EXPECT_NE(on.summary.warnings[0].find("restarted from the start of the step with sub-steps of 1/16"), std::string::npos);
   EXPECT_LT(on.summary.residuals.Max(), 1e-10);
-  // The restarted path counts only its own sub-steps, and its answer is the reference's up to
-  // the path dependence of friction over different sub-step sequences.
-  EXPECT_GE(on.summary.n_substeps, 4);
+  // The restarted path is made of sixteenths (or less), and its answer is the reference's up
+  // to the path dependence of friction over different sub-step sequences.
+  EXPECT_GE(on.summary.n_substeps, 16);
   const double rel = (on.strain - reference.strain).norm() / reference.strain.norm();
   std::printf("  |deps_restart - deps_reference| / |deps| = %.3e (%d against %d sub-steps)\n", rel, on.summary.n_substeps,
               reference.summary.n_substeps);

@@ -113,16 +113,28 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   const int factorizations0 = solvers.factorizations + variational.factorizations;
   const int krylov0 = solvers.krylov_iterations + variational.krylov_iterations;
   const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses();
-  State cur = start;
-  std::vector<bool> rattler = rattler0;
-  double t = 0, dt = 1.0 / o.initial_substeps;
-  double min_dt = std::ldexp(1.0, -o.max_halvings);
-  const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
+  // The walk along the step: the accepted state, the load fraction reached, the next
+  // sub-step's length and the adaptation's counters, (re)started together by begin_walk.
+  State cur;
+  std::vector<bool> rattler;
+  double t = 0, dt = 0;
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
   int rejected_in_row = 0;  // consecutive rejected sub-steps (retry watchdog)
   std::vector<int> flips;   // per disk: left / rejoined the system in the accepted sub-steps
   bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
+  auto begin_walk = [&](double first_dt) {
+    cur = start;
+    rattler = rattler0;
+    t = 0;
+    dt = first_dt;
+    easy = stuck = rejected_in_row = 0;
+    flips.clear();
+    unloaded = false;
+  };
+  begin_walk(1.0 / o.initial_substeps);
+  double min_dt = std::ldexp(1.0, -o.max_halvings);
+  const double min_status_dt = std::ldexp(1.0, -o.max_status_halvings);
   bool restarted = false;  // the step was restarted from its start (restart_substeps)
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
@@ -261,14 +273,8 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
                              "): " + sub.message + "; restarted from the start of the step with sub-steps of 1/" +
                              std::to_string(o.restart_substeps));
         if (o.verbosity >= 1) std::fprintf(stderr, "  restart from the start of the step: %s\n", s.warnings.back().c_str());
-        cur = start;
-        rattler = rattler0;
-        t = 0;
-        dt = 1.0 / o.restart_substeps;
+        begin_walk(1.0 / o.restart_substeps);
         min_dt /= o.restart_substeps;  // as many halvings below the new length
-        easy = stuck = rejected_in_row = 0;
-        flips.clear();
-        unloaded = false;
         last_valid = false;
         r.slips.clear();
         s.n_substeps = s.n_rattlers_removed = s.n_rattlers_rejoined = s.n_mechanism_disks = 0;

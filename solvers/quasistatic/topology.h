@@ -84,11 +84,11 @@ struct SubstepResult {
   Vec3 dstrain = Vec3::Zero();
 };
 
-// A predicted start for Newton: `scale` times the increment of a previous sub-step (same
-// load direction). Used only if its max residual is below that of the affine start (x = 0).
 // The friction thresholds at an evaluation: s_c = μF_N (0 for an open contact).
 std::vector<double> FrictionThresholds(const Evaluation& ev, double mu);
 
+// A predicted start for Newton: `scale` times the increment of a previous sub-step (same
+// load direction). Used only if its max residual is below that of the affine start (x = 0).
 struct SubstepGuess {
   const SubstepResult* previous = nullptr;
   double scale = 1.0;

@@ -433,7 +433,7 @@ double ForcingTerm(double residual, double prev_residual, double tol, double* pr
 // the stress rows weighted by 1/A, to the forcing term; iterations counted and timed.
 struct KrylovSolve {
   const Eigen::VectorXd& rhs;
-  Eigen::VectorXd weights;
+  const Eigen::VectorXd& weights;
   double eta;
   int max_iterations;
   VariationalSolvers& ls;

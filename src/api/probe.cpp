@@ -37,17 +37,25 @@ SlidingRecord ToApi(const granprobe::SlidingRecord& r) {
 
 granprobe::ProbeOptions ToInternal(const ProbeOptions& o) { return FromApi(o); }
 
-ProbeRecord ToApi(const granprobe::ProbeRecord& r) {
-  ProbeRecord o;
+namespace {
+
+// The 3-vectors of a record, either way (the overloads pick the direction).
+Vec3 Converted(const granprobe::Vec3& v) { return api::ToApi(v); }
+granprobe::Vec3 Converted(const Vec3& v) { return api::FromApi(v); }
+
+// A probe record's fields, public to internal or back: one list for both directions.
+template <class To, class From>
+To ConvertedRecord(const From& r) {
+  To o;
   o.state = r.state;
   o.direction = r.direction;
   o.label = r.label;
   o.alpha = r.alpha;
   o.k = r.k;
-  o.dsig = ToApi(r.dsig);
-  o.deps = ToApi(r.deps);
-  o.deps_e = ToApi(r.deps_e);
-  o.deps_p = ToApi(r.deps_p);
+  o.dsig = Converted(r.dsig);
+  o.deps = Converted(r.deps);
+  o.deps_e = Converted(r.deps_e);
+  o.deps_p = Converted(r.deps_p);
   o.solver = r.solver;
   o.status = r.status;
   o.iterations = r.iterations;
@@ -60,28 +68,10 @@ ProbeRecord ToApi(const granprobe::ProbeRecord& r) {
   return o;
 }
 
-granprobe::ProbeRecord FromApi(const ProbeRecord& r) {
-  granprobe::ProbeRecord o;
-  o.state = r.state;
-  o.direction = r.direction;
-  o.label = r.label;
-  o.alpha = r.alpha;
-  o.k = r.k;
-  o.dsig = FromApi(r.dsig);
-  o.deps = FromApi(r.deps);
-  o.deps_e = FromApi(r.deps_e);
-  o.deps_p = FromApi(r.deps_p);
-  o.solver = r.solver;
-  o.status = r.status;
-  o.iterations = r.iterations;
-  o.residual = r.residual;
-  o.n_sliding = r.n_sliding;
-  o.n_opened = r.n_opened;
-  o.n_created = r.n_created;
-  o.n_rattlers_removed = r.n_rattlers_removed;
-  o.seconds = r.seconds;
-  return o;
-}
+}  // namespace
+
+ProbeRecord ToApi(const granprobe::ProbeRecord& r) { return ConvertedRecord<ProbeRecord>(r); }
+granprobe::ProbeRecord FromApi(const ProbeRecord& r) { return ConvertedRecord<granprobe::ProbeRecord>(r); }
 
 void ProbeOptions::Validate() const { FromApi(*this).Validate(); }
 
