@@ -1,7 +1,5 @@
 // Public protocols (include/granprobe/protocols.h): assembly, equilibrate and biaxial over the
 // engines, with the CLI's engine settings.
-#include <chrono>
-#include <ctime>
 #include <memory>
 #include <string>
 #include <utility>
@@ -65,18 +63,6 @@ AdvanceSummary ToApi(const granprobe::AdvanceSummary& s) {
   out.max_stress_residual = s.residuals.max_stress_error;
   out.seconds = s.seconds;
   return out;
-}
-
-Provenance ApiProvenance(const std::string& command, std::uint64_t seed) {
-  Provenance p;
-  p.command = command;
-  p.version = Version();
-  p.seed = seed;
-  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  p.created = buf;
-  return p;
 }
 
 granprobe::AssemblyOptions FromApi(const AssembleOptions& o) {
@@ -153,7 +139,7 @@ AssembleResult Assemble(const AssembleOptions& options, const ProgressCallback& 
   auto engine = MakeEngine(Engine::kDem, kAssemblyDrag);
   granprobe::State st = MakeAssemblyGas(a);
   const granprobe::AdvanceSummary s = granprobe::Assemble(st, *engine, a, MakeAdvance(progress, 1000));
-  st.provenance = ApiProvenance("granprobe::api::Assemble", options.seed);
+  st.provenance = NewProvenance("granprobe::api::Assemble", options.seed);
   return AssembleResult{State(std::move(st)), ToApi(s)};
 }
 
@@ -165,7 +151,7 @@ EquilibrateResult Equilibrate(const State& state, const EquilibrateOptions& opti
   auto engine = MakeEngine(options.engine);
   granprobe::State st = state.internal();
   const granprobe::AdvanceSummary s = granprobe::Equilibrate(st, *engine, e, MakeAdvance(progress, 100));
-  st.provenance = ApiProvenance("granprobe::api::Equilibrate", st.provenance.seed);
+  st.provenance = NewProvenance("granprobe::api::Equilibrate", st.provenance.seed);
   return EquilibrateResult{State(std::move(st)), ToApi(s)};
 }
 
@@ -179,7 +165,7 @@ BiaxialResult Biaxial(const State& state, const BiaxialOptions& options, const P
   BiaxialCallbacks cb;
   cb.on_stop = [&](const granprobe::State& s, int, double ratio) {
     granprobe::State copy = s;
-    copy.provenance = ApiProvenance("granprobe::api::Biaxial", s.provenance.seed);
+    copy.provenance = NewProvenance("granprobe::api::Biaxial", s.provenance.seed);
     out.stops.emplace_back(std::move(copy));
     out.ratios.push_back(ratio);
   };

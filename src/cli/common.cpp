@@ -1,9 +1,7 @@
 #include "src/cli/common.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <iostream>
 #include <sstream>
 
@@ -42,17 +40,7 @@ void SetCommandLine(int argc, char** argv) {
   CommandLineStorage() = line;
 }
 
-Provenance MakeProvenance(std::uint64_t seed) {
-  Provenance p;
-  p.command = CommandLine();
-  p.version = GRANPROBE_VERSION;
-  p.seed = seed;
-  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  p.created = buf;
-  return p;
-}
+Provenance MakeProvenance(std::uint64_t seed) { return NewProvenance(CommandLine(), seed); }
 
 void PrintJson(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
 

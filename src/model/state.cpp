@@ -1,6 +1,8 @@
 #include "src/model/state.h"
 
+#include <chrono>
 #include <cmath>
+#include <ctime>
 #include <numbers>
 #include <string>
 
@@ -50,6 +52,18 @@ void State::Validate() const {
     for (size_t e = 0; e < values.size(); ++e)
       Require(std::isfinite(values[e]), "extra data '" + name + "' is not finite at element " + std::to_string(e));
   for (double x : control.value) Require(std::isfinite(x), "control value is not finite");
+}
+
+Provenance NewProvenance(const std::string& command, std::uint64_t seed) {
+  Provenance p;
+  p.command = command;
+  p.version = GRANPROBE_VERSION;
+  p.seed = seed;
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  p.created = buf;
+  return p;
 }
 
 }  // namespace granprobe

@@ -47,6 +47,9 @@ struct Provenance {
   std::uint64_t seed = 0;
   std::string created;   // UTC time stamp
 };
+// The provenance of a state made now by `command`: this build's version, the seed, the
+// current UTC time (ISO 8601).
+Provenance NewProvenance(const std::string& command, std::uint64_t seed);
 
 struct State {
   Parameters params;
