@@ -76,6 +76,44 @@ void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_p
   s.seconds = Seconds(t0);
 }
 
+// Per disk, the residual rows (force, moment) of `start` at its own stress: the imbalance a
+// polish carries as external loads shrinking to zero with the load fraction.
+std::vector<Vec3> Imbalance(const State& start, const std::vector<bool>& rattler, const StepControl& control,
+                            const Vec3& sigma_in) {
+  StepLoad own;
+  own.stress_controlled = control.stress_controlled;
+  own.stress_target = sigma_in;
+  const ResidualSystem sys0(start, own, rattler);
+  Evaluation ev0;
+  sys0.Evaluate(Eigen::VectorXd::Zero(sys0.num_dofs()), ResidualOptions{}, &ev0, nullptr);
+  std::vector<Vec3> imbalance(start.NumDisks(), Vec3::Zero());
+  for (int i = 0; i < start.NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (sys0.DiskDof(i, c) >= 0) imbalance[i][c] = ev0.residual[sys0.DiskDof(i, c)];
+  return imbalance;
+}
+
+// The load of the sub-step from fraction t to t1 of a step from stress sigma_in under
+// `control`: stress targets interpolated (the exact target at t1 = 1), strain increments split
+// additively, the imbalance (if any) at its share 1 − t1.
+StepLoad SubstepLoad(const StepControl& control, const Vec3& sigma_in, const std::vector<Vec3>& imbalance, double t,
+                     double t1) {
+  StepLoad load;
+  load.stress_controlled = control.stress_controlled;
+  for (int a = 0; a < 3; ++a) {
+    if (control.stress_controlled[a])
+      load.stress_target[a] = t1 == 1.0 ? control.stress_target[a]
+                                        : sigma_in[a] + t1 * (control.stress_target[a] - sigma_in[a]);
+    else
+      load.strain[a] = (t1 - t) * control.strain[a];
+  }
+  if (!imbalance.empty() && t1 < 1.0) {
+    load.disk_offset.resize(imbalance.size());
+    for (size_t i = 0; i < imbalance.size(); ++i) load.disk_offset[i] = (1.0 - t1) * imbalance[i];
+  }
+  return load;
+}
+
 }  // namespace
 
 struct QuasistaticSolver::Impl {
@@ -138,35 +176,12 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   bool restarted = false;  // the step was restarted from its start (restart_substeps)
   QuasistaticOptions inner = o;
   inner.tol = 0.5 * o.tol;  // margin for the official check on the whole state
-  std::vector<Vec3> imbalance;  // per disk: residual rows of `start` at its own stress
-  if (remove_imbalance) {
-    StepLoad own;
-    own.stress_controlled = control.stress_controlled;
-    own.stress_target = sigma_in;
-    const ResidualSystem sys0(start, own, rattler0);
-    Evaluation ev0;
-    sys0.Evaluate(Eigen::VectorXd::Zero(sys0.num_dofs()), ResidualOptions{}, &ev0, nullptr);
-    imbalance.assign(start.NumDisks(), Vec3::Zero());
-    for (int i = 0; i < start.NumDisks(); ++i)
-      for (int c = 0; c < 3; ++c)
-        if (sys0.DiskDof(i, c) >= 0) imbalance[i][c] = ev0.residual[sys0.DiskDof(i, c)];
-  }
+  const std::vector<Vec3> imbalance =
+      remove_imbalance ? Imbalance(start, rattler0, control, sigma_in) : std::vector<Vec3>{};
   while (t < 1.0) {
     dt = std::min(dt, 1.0 - t);
     const double t1 = (1.0 - t - dt) < 1e-14 ? 1.0 : t + dt;
-    StepLoad load;
-    load.stress_controlled = control.stress_controlled;
-    for (int a = 0; a < 3; ++a) {
-      if (control.stress_controlled[a])
-        load.stress_target[a] = t1 == 1.0 ? control.stress_target[a]
-                                          : sigma_in[a] + t1 * (control.stress_target[a] - sigma_in[a]);
-      else
-        load.strain[a] = (t1 - t) * control.strain[a];
-    }
-    if (!imbalance.empty() && t1 < 1.0) {
-      load.disk_offset.resize(imbalance.size());
-      for (size_t i = 0; i < imbalance.size(); ++i) load.disk_offset[i] = (1.0 - t1) * imbalance[i];
-    }
+    const StepLoad load = SubstepLoad(control, sigma_in, imbalance, t, t1);
     Eigen::Matrix<double, 6, 1> inc = Eigen::Matrix<double, 6, 1>::Zero();
     {
       const Vec3 sig_cur = StressVec3(cur);
