@@ -11,6 +11,12 @@ foreach(src ${TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
 
+# The CLI runs CHOLMOD's OpenMP regions on the calling thread (src/cli/serial_openmp.cpp): the
+# dynamic linker must bind CHOLMOD's GOMP_parallel to the executable's, not to libgomp's.
+add_test(NAME cli_serial_openmp_binding COMMAND env LD_BIND_NOW=1 LD_DEBUG=bindings $<TARGET_FILE:granprobe> --version)
+set_tests_properties(cli_serial_openmp_binding PROPERTIES
+  PASS_REGULAR_EXPRESSION "libcholmod[^\n]* to [^\n]*granprobe [^\n]*GOMP_parallel")
+
 # The library as a package (issue 16, docs/api.md). Not in sanitizer builds (no shared
 # library, no Python module there: docs/reliability.md).
 if(NOT GRANPROBE_SANITIZE)

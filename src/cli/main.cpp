@@ -15,7 +15,8 @@ int main(int argc, char** argv) {
 #ifdef _OPENMP
   // CHOLMOD runs some loops of its factorization on a team of 4 OpenMP threads, whatever the
   // cores: on a loaded 2-core machine they wait on each other, and a campaign already runs one
-  // process per core. No active parallel levels: every region runs on the calling thread.
+  // process per core. No active parallel levels: every region runs on the calling thread, and
+  // serial_openmp.cpp runs it there without entering libgomp at all.
   omp_set_max_active_levels(0);
 #endif
   CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
