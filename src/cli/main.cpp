@@ -1,6 +1,8 @@
 // granprobe: incremental response of 2D granular packings. One subcommand per file.
 #include <iostream>
 
+#include <malloc.h>
+
 #include <CLI/CLI.hpp>
 #ifdef _OPENMP
 #include <omp.h>
@@ -19,6 +21,12 @@ int main(int argc, char** argv) {
   // serial_openmp.cpp runs it there without entering libgomp at all.
   omp_set_max_active_levels(0);
 #endif
+  // The quasistatic engine frees and reallocates its factor, Jacobians and Krylov basis (a few
+  // MB each) whenever the contact network changes; glibc would return them to the kernel
+  // (mmap/munmap, heap trimming) and fault the same pages in again: 28 000 page faults on the
+  // 5600-disk alpha = 90 probe. Kept in the heap instead (docs/performance.md, issue 12).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
   app.require_subcommand(1);
   app.set_version_flag("--version", GRANPROBE_VERSION);
