@@ -13,6 +13,9 @@ namespace granprobe::quasistatic {
 struct GmresWorkspace {
   Eigen::MatrixXd v, z, h;
   Eigen::VectorXd cs, sn, g, zk, av, vk;
+  // After a call that applied the preconditioner at least once, M⁻¹b = first_direction ·
+  // z.col(0) (the preconditioned right-hand side: the direction of M itself); 0 otherwise.
+  double first_direction = 0;
 };
 
 // Right-preconditioned GMRES (no restart) on W·A·dx = W·b, W = diag(w): the residual is
@@ -23,6 +26,7 @@ inline int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::V
           int max_it, Eigen::VectorXd* x, bool* converged, GmresWorkspace* workspace = nullptr) {
   const int n = static_cast<int>(b.size());
   *converged = false;
+  if (workspace) workspace->first_direction = 0;
   x->setZero(n);
   const Eigen::VectorXd wb = w.cwiseProduct(b);
   const double beta = wb.norm();
@@ -52,6 +56,7 @@ inline int Gmres(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::V
     ws.vk = v.col(k).cwiseQuotient(w);
     if (!precond(ws.vk, &zk) || !zk.allFinite()) break;
     z.col(k) = zk;
+    if (k == 0) ws.first_direction = beta;
     av.noalias() = a * zk;
     av.array() *= w.array();
     for (int i = 0; i <= k; ++i) {  // modified Gram–Schmidt

@@ -697,7 +697,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // can make arbitrarily long (it may be singular where H is not: a disk pair whose mode only
     // the μ-coupling drives).
     Eigen::VectorXd d_frozen;
-    {
+    if (krylov > 0 && ls.gmres.first_direction > 0) {
+      d_frozen = ls.gmres.first_direction * ls.gmres.z.col(0);  // GMRES's first vector
+    } else {
       Eigen::MatrixXd out;
       if (!ls.cholesky.Solve(rhs, &out)) {
         res.status = StepSummary::Status::kFailure;
