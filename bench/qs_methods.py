@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""Side by side: the variational and semismooth sub-step methods on the same probes.
+"""Side by side: granprobe builds (or sub-step methods) on the same probes.
 
-    bench/qs_methods.py GRANPROBE STATE.h5 [--set inplane | --alpha 90,120] [--amplitudes 1:12]
-                        [--methods variational,semismooth] [--timeout 1800] [-o OUTDIR]
+    bench/qs_methods.py RUN[,RUN] STATE.h5 [--set inplane | --alpha 90,120] [--amplitudes 1:12]
+                        [--timeout 1800] [-o OUTDIR]
 
-For each method, one `granprobe probe --polish --qs-method M` run per state (one direction
-per run with --alpha, so a slow direction cannot hide the others), timed by the kernel
-(user + system CPU of the child, and wall). Prints a Markdown table per state: statuses,
-Newton iterations, the sum of the rows' seconds, CPU and wall seconds, and the largest
-relative difference of δε⃗ and δε⃗ᴾ between the methods over the records both converged.
+RUN is a granprobe executable, optionally NAME=EXECUTABLE or NAME=EXECUTABLE:QS_METHOD. The
+semismooth sub-step was compared with the variational one by this script while both existed
+(docs/performance.md); it has been removed, and a build from before its removal runs it with
+old=OLD_GRANPROBE:semismooth. For each run, one `granprobe probe --polish [--qs-method M]`
+per state (one direction per run with --alpha, so a slow direction cannot hide the others),
+timed by the kernel (user + system CPU of the child, and wall). Prints a Markdown table per
+state: statuses, Newton iterations, the sum of the rows' seconds, CPU and wall seconds, and
+the largest relative difference of δε⃗ and δε⃗ᴾ between the two runs over the records both
+converged.
 The polish of the input (DEM to 10⁻⁸, then Newton) is part of each run's CPU time; the
 rows' seconds exclude it.
 """
@@ -42,17 +46,21 @@ def norm(v):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("granprobe")
+    ap.add_argument("runs", help="EXECUTABLE or NAME=EXECUTABLE[:QS_METHOD], comma separated")
     ap.add_argument("states", nargs="+")
     ap.add_argument("--set", default=None)
     ap.add_argument("--alpha", default=None, help="in-plane directions, degrees, comma separated")
     ap.add_argument("--amplitudes", default="1:12")
-    ap.add_argument("--methods", default="variational,semismooth")
     ap.add_argument("--timeout", type=float, default=1800)
     ap.add_argument("-o", "--outdir", default="qs-methods-out")
     a = ap.parse_args()
     os.makedirs(a.outdir, exist_ok=True)
-    methods = a.methods.split(",")
+    runs = {}  # name -> (executable, qs method or None)
+    for k, spec in enumerate(a.runs.split(",")):
+        name, _, rest = spec.rpartition("=") if "=" in spec else ("run%d" % (k + 1), "", spec)
+        exe, _, method = rest.partition(":")
+        runs[name] = (exe, method or None)
+    methods = list(runs)
     jobs = []  # (label, probe arguments)
     if a.alpha:
         for al in a.alpha.split(","):
@@ -67,15 +75,17 @@ def main():
         # The whole path in the output names: stops of different samples share file stems.
         stem = os.path.splitext(state)[0].strip("./").replace("/", "_")
         print("\n### %s (amplitudes %s)\n" % (state, a.amplitudes))
-        print("| probes | method | converged | failed | iterations | row s | CPU s | wall s | max rel. diff δε⃗ | δε⃗ᴾ |")
+        print("| probes | run | converged | failed | iterations | row s | CPU s | wall s | max rel. diff δε⃗ | δε⃗ᴾ |")
         print("|---|---|---|---|---|---|---|---|---|---|")
         for label, args in jobs:
             tables = {}
             lines = []
             for m in methods:
                 out = os.path.join(a.outdir, "%s_%s_%s.csv" % (stem, label, m))
-                cmd = [a.granprobe, "probe", state, "--polish", "--quiet", "--amplitudes", a.amplitudes,
-                       "--qs-method", m, "-o", out] + args
+                exe, method = runs[m]
+                cmd = [exe, "probe", state, "--polish", "--quiet", "--amplitudes", a.amplitudes, "-o", out] + args
+                if method:
+                    cmd += ["--qs-method", method]
                 code, err, cpu, wall = run(cmd, a.timeout)
                 rows = list(csv.DictReader(open(out))) if os.path.exists(out) and code != "timeout" else []
                 tables[m] = rows

@@ -263,29 +263,20 @@ TEST(ProbeCli, WritesTableAndSlidingCompanion) {
   EXPECT_LT(max_direction, 12);
 }
 
-// --qs-method: both sub-step formulations on the same probes, the same table to the tolerance.
-TEST(ProbeCli, BothQuasistaticMethodsGiveTheSameTable) {
+// --qs-method: variational (the default, reported in the JSON summary); the removed
+// semismooth sub-step is bad input that names its removal, and writes nothing.
+TEST(ProbeCli, QsMethodIsVariational) {
   const Files& f = StateFiles();
-  std::vector<std::vector<ProbeRecord>> tables;
-  for (const std::string m : {"variational", "semismooth"}) {
-    const std::string out = f.dir + "/method_" + m + ".csv";
-    const auto r = RunCli("probe " + f.good + " --set inplane --amplitudes 1,4 --json --qs-method " + m + " -o " + out);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_EQ(nlohmann::json::parse(r.out)["qs_method"], m);
-    tables.push_back(ReadProbeTable(out));
-  }
-  ASSERT_EQ(tables[0].size(), 24u);
-  ASSERT_EQ(tables[1].size(), 24u);
-  double worst = 0;
-  for (size_t k = 0; k < tables[0].size(); ++k) {
-    const ProbeRecord &a = tables[0][k], &b = tables[1][k];
-    EXPECT_EQ(a.status, "converged");
-    EXPECT_EQ(b.status, "converged");
-    EXPECT_EQ(a.n_sliding, b.n_sliding) << k;
-    worst = std::max(worst, (a.deps - b.deps).norm() / b.deps.norm());
-  }
-  std::printf("  max |deps_variational - deps_semismooth| / |deps| = %.3e\n", worst);
-  EXPECT_LT(worst, 1e-6);
+  const std::string out = f.dir + "/method_variational.csv";
+  const auto r = RunCli("probe " + f.good + " --set inplane --amplitudes 1 --json --qs-method variational -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["qs_method"], "variational");
+  EXPECT_EQ(ReadProbeTable(out).size(), 12u);
+  const std::string gone = f.dir + "/method_semismooth.csv";
+  const auto bad = RunCli("probe " + f.good + " --set inplane --amplitudes 1 --qs-method semismooth -o " + gone);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("semismooth sub-step was removed"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(gone));
 }
 
 // Same inputs, same bits, whatever the heap layout: the output name's length and the

@@ -74,18 +74,20 @@ TEST(QuasistaticEngine, BiaxialReachesItsStopsInEquilibrium) {
   EXPECT_EQ(header.rfind("step,time,eps11,eps22", 0), 0u);
 }
 
-// --qs-method on the engine: the semismooth sub-step polishes the same state to the same
-// stress; an unknown method is bad input (exit 2, nothing written).
-TEST(QuasistaticEngine, EquilibrateWithEitherSubstepMethod) {
+// --qs-method on the engine: variational polishes the state; the removed semismooth method
+// and an unknown one are bad input (exit 2, nothing written).
+TEST(QuasistaticEngine, EquilibrateQsMethod) {
   const std::string in = DemState();
   const std::string dir = std::filesystem::path(in).parent_path();
-  const auto r = RunCli("equilibrate " + in + " -o " + dir + "/eq_semismooth.h5 --engine quasistatic --qs-method semismooth --quiet");
+  const auto r = RunCli("equilibrate " + in + " -o " + dir + "/eq_variational.h5 --engine quasistatic --qs-method variational --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_LT(InfoResidual(dir + "/eq_semismooth.h5"), 1e-9);
-  const auto bad = RunCli("equilibrate " + in + " -o " + dir + "/eq_bad.h5 --engine quasistatic --qs-method newton --quiet");
-  EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.err.find("--qs-method newton"), std::string::npos) << bad.err;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/eq_bad.h5"));
+  EXPECT_LT(InfoResidual(dir + "/eq_variational.h5"), 1e-9);
+  for (const std::string m : {"semismooth", "newton"}) {
+    const auto bad = RunCli("equilibrate " + in + " -o " + dir + "/eq_bad.h5 --engine quasistatic --qs-method " + m + " --quiet");
+    EXPECT_EQ(bad.exit_code, 2);
+    EXPECT_NE(bad.err.find("--qs-method " + m), std::string::npos) << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/eq_bad.h5"));
+  }
 }
 
 TEST(QuasistaticEngine, BadOptions) {

@@ -1,7 +1,8 @@
 // The Ipopt cross-check of the quasistatic step (issue 5, SolveStepIpopt): an independent
 // constrained-optimisation formulation (slip variables, Coulomb cone constraints,
-// complementarity gap objective) against the semismooth Newton solver, within 10⁻⁶ relative on
-// δε⃗ and on the displacements, and against the analytic slip of the lattice.
+// complementarity gap objective) against the quasistatic solver (variational sub-steps),
+// within 10⁻⁶ relative on δε⃗ and on the displacements, and against the analytic slip of the
+// lattice.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>

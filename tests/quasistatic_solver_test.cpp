@@ -12,7 +12,6 @@
 #include <gtest/gtest.h>
 
 #include "solvers/minimize/minimize_enthalpy.h"
-#include "solvers/quasistatic/newton_substep.h"
 #include "src/analysis/moduli.h"
 #include "src/model/contact_law.h"
 #include "src/model/contacts.h"
@@ -179,50 +178,6 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
   EXPECT_LT((a.strain - b.strain).norm(), 1e-3 * a.strain.norm());
 }
 
-// A sub-step rejected twice in a row is retried with the watchdog (full Newton steps). An
-// iteration budget of 3 makes the sub-steps of this deviatoric step fail repeatedly; the
-// retries must reach the equilibrium of the unconstrained solve (same bound as sub-step
-// refinement: the path is resolved differently, the friction law is path dependent). With
-// the watchdog off, the same budget exercises the unloading retry (below).
-TEST(QuasistaticPacking, SemismoothRetriesReachTheSameEquilibrium) {
-  const State& st = testing::QsPacking();
-  const Vec3 target = StressVec3(st) + Vec3(-0.04, 0.04, 0.0);
-  // The remedies of the semismooth sub-step (the variational one has neither).
-  QuasistaticOptions semismooth = Options();
-  semismooth.method = SubstepMethod::kSemismooth;
-  const StepResult ref = SolveStep(st, StressStep(target), semismooth);
-  QuasistaticOptions tight = semismooth;
-  tight.max_iterations = 3;
-  const StepResult a = SolveStep(st, StressStep(target), tight);
-  tight.retry_watchdog_steps = 0;
-  const StepResult b = SolveStep(st, StressStep(target), tight);
-  std::printf("reference: %s\nretry watchdog: %s\nwithout: %s\n", ref.summary.BriefReport().c_str(),
-              a.summary.BriefReport().c_str(), b.summary.BriefReport().c_str());
-  ASSERT_TRUE(ref.summary.ok());
-  ASSERT_TRUE(a.summary.ok()) << a.summary.FullReport();
-  EXPECT_GT(a.summary.n_rejected_substeps, 1);
-  EXPECT_GT(a.summary.n_watchdog_substeps, 0);
-  EXPECT_EQ(b.summary.n_watchdog_substeps, 0);
-  EXPECT_LT(a.summary.residuals.Max(), 1e-10);
-  EXPECT_GT(a.summary.n_sliding, 0);
-  EXPECT_LT((a.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
-  // Without the watchdog, Newton makes no progress on the first sub-steps, and the unloading
-  // retry fires (a sub-step stuck at its start twice in a row: unload by 10⁻² of it, then
-  // reload). The step still ends at the unconstrained equilibrium: the unload–reload loop is
-  // 10⁻² of a sub-step. (If a solver change makes Newton progress here, the retry no longer
-  // fires, and the expectation on `retries` says so.)
-  ASSERT_TRUE(b.summary.ok()) << b.summary.FullReport();
-  int retries = 0;
-  for (const std::string& w : b.summary.warnings) {
-    std::printf("  without: %s\n", w.c_str());
-    retries += w.find("stuck at load fraction") != std::string::npos && w.find("unloaded by 10^-2") != std::string::npos;
-  }
-  EXPECT_GT(retries, 0) << "the unloading retry did not fire";
-  EXPECT_LT(b.summary.residuals.Max(), 1e-10);
-  EXPECT_EQ(b.summary.n_sliding, ref.summary.n_sliding);
-  EXPECT_LT((b.strain - ref.strain).norm(), 1e-3 * ref.strain.norm());
-}
-
 // Unloading part of the network (σ11 decreased): weak contacts open within the first
 // amplitudes; the solver converges through it and reports the counts.
 TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
@@ -244,37 +199,6 @@ TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {
   EXPECT_GT(opened, 0);
   // σ11 decreased: the sample extends along 1 (compressive-positive strain decreases).
   EXPECT_LT(r.records.back().deps[0], 0.0);
-}
-
-// The rattler hysteresis runs over the sub-steps of a step: a disk that left or rejoined the
-// system in an earlier sub-step (flips > 0) is peeled only without any active contact, and
-// one that did so three times is never peeled again. One sub-step of the unloading probe
-// (δσ11 = −0.12 P at once) takes disks out; given flips = 3 for every disk, none is taken out
-// and the sub-step still converges (the disks stay in the system, their last contacts open).
-TEST(QuasistaticPacking, RattlerFlipsCarriedOverSubstepsStopThePeeling) {
-  const State& st = testing::QsPacking();
-  StepLoad load;
-  load.stress_target = StressVec3(st) + Vec3(-0.12, 0, 0);
-  const std::vector<bool> rattler = FindRattlers(st);
-  const QuasistaticOptions o = Options();
-  quasistatic::LinearSolvers ls;
-  const quasistatic::SubstepResult fresh = quasistatic::SolveSubstep(st, rattler, load, o, ls);
-  std::printf("fresh: %s, %d iterations, %d removed, %d rejoined\n", ToString(fresh.status), fresh.iterations,
-              fresh.removed, fresh.rejoined);
-  ASSERT_EQ(fresh.status, StepSummary::Status::kConverged) << fresh.message;
-  ASSERT_GT(fresh.removed, 0);
-  ASSERT_EQ(fresh.flips.size(), st.radius.size());
-  int flipped = 0;
-  for (int f : fresh.flips) flipped += f > 0;
-  EXPECT_GE(flipped, 1);
-  const std::vector<int> saturated(st.NumDisks(), 3);
-  quasistatic::LinearSolvers ls2;
-  const quasistatic::SubstepResult held = quasistatic::SolveSubstep(st, rattler, load, o, ls2, {}, &saturated);
-  std::printf("flips = 3: %s, %d iterations, %d removed, %d rejoined\n", ToString(held.status), held.iterations,
-              held.removed, held.rejoined);
-  ASSERT_EQ(held.status, StepSummary::Status::kConverged) << held.message;
-  EXPECT_EQ(held.removed, 0);
-  EXPECT_LT(held.residual, o.tol);
 }
 
 TEST(QuasistaticPacking, NonEquilibratedInputIsRefusedOrPolished) {
@@ -335,7 +259,7 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   o.tol = -1;
   EXPECT_THROW(o.Validate(), InputError);
   o = QuasistaticOptions{};
-  o.armijo = 0.7;
+  o.shift_floor = 0;
   EXPECT_THROW(o.Validate(), InputError);
   o = QuasistaticOptions{};
   o.refactor_krylov_iterations = o.max_krylov_iterations + 1;  // would never trigger

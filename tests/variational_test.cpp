@@ -311,31 +311,17 @@ TEST(IncrementalPotential, FrozenThresholdSubstepMatchesIpopt) {
   EXPECT_GT(dc, 1e3 * de);
 }
 
-// The two sub-step formulations reach the same equilibrium on a probe that slides.
-TEST(SubstepMethods, VariationalAndSemismoothAgree) {
-  const State& st = testing::QsPacking();
-  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
-  QuasistaticOptions o;
-  o.tol = 1e-10;
-  // With no contact skin both form contacts the same way (at converged iterates, their
-  // tangential spring starting there), and they reach the same equilibrium.
-  o.contact_skin = 0;
-  const StepResult v = SolveStep(st, control, o);
-  o.method = SubstepMethod::kSemismooth;
-  const StepResult s = SolveStep(st, control, o);
-  std::printf("variational: %s\nsemismooth: %s\n", v.summary.BriefReport().c_str(), s.summary.BriefReport().c_str());
-  ASSERT_TRUE(v.summary.ok()) << v.summary.FullReport();
-  ASSERT_TRUE(s.summary.ok()) << s.summary.FullReport();
-  EXPECT_GT(v.summary.n_sliding, 10);
-  EXPECT_LT(v.summary.residuals.Max(), 1e-10);
-  const double rel = (v.strain - s.strain).norm() / s.strain.norm();
-  std::printf("  |deps_v - deps_s| / |deps| = %.3e, sliding %d vs %d\n", rel, v.summary.n_sliding,
-              s.summary.n_sliding);
-  EXPECT_LT(rel, 1e-9);
-  EXPECT_EQ(v.summary.n_sliding, s.summary.n_sliding);
-  EXPECT_EQ(ParseSubstepMethod("variational"), SubstepMethod::kVariational);
-  EXPECT_EQ(ParseSubstepMethod("semismooth"), SubstepMethod::kSemismooth);
-  EXPECT_THROW(ParseSubstepMethod("newton"), InputError);
+// "variational" is the only sub-step formulation; the removed semismooth one is named in
+// the error, anything else is unknown (the CLI's --qs-method and the library's qs_method).
+TEST(SubstepMethods, OnlyVariationalIsAccepted) {
+  EXPECT_NO_THROW(CheckSubstepMethod("variational"));
+  try {
+    CheckSubstepMethod("semismooth");
+    ADD_FAILURE() << "semismooth accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("removed"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(CheckSubstepMethod("newton"), InputError);
 }
 
 // A step whose sub-steps fail down to the smallest length is tried once more from its start

@@ -29,7 +29,7 @@ struct ProbeOptions {
   bool polish = false;                  // polish an input out of equilibrium instead of refusing it
   double slip_threshold = 1e-3;         // sliding when |slip| > this·|δε⃗|·d, ≥ 0
   std::string state_id = "state";       // the `state` column
-  std::string qs_method = "variational";  // quasistatic sub-steps: variational | semismooth
+  std::string qs_method = "variational";  // quasistatic sub-steps: "variational", the only one
   std::optional<int> dem_ramp_steps;        // dem: steps per base amplitude of the ramp (unset: default)
   std::optional<double> dem_drag;           // dem: relaxation drag / √(K_N/m_d) (unset: default)
   std::optional<long long> dem_max_steps;   // dem: step budget per amplitude (unset: default)

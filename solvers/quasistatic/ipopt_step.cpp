@@ -19,7 +19,7 @@
 #include <tuple>
 
 #include "solvers/quasistatic/ipopt_step_nlp.h"
-#include "solvers/quasistatic/newton_substep.h"
+#include "solvers/quasistatic/topology.h"
 #include "solvers/quasistatic/topology.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contact_law.h"

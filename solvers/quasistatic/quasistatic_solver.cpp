@@ -7,7 +7,6 @@
 #include <map>
 #include <sstream>
 
-#include "solvers/quasistatic/newton_substep.h"
 #include "solvers/quasistatic/variational_substep.h"
 #include "src/model/error.h"
 
@@ -122,7 +121,6 @@ struct QuasistaticSolver::Impl {
   std::vector<bool> rattler;    // its rattlers
   Vec3 stress0 = Vec3::Zero();
   std::vector<std::string> warnings;
-  quasistatic::LinearSolvers solvers;
   quasistatic::VariationalSolvers variational;
   // The predictor (options.predictor): the increment of the last converged sub-step and its
   // load increment (stress targets in P, imposed strains × K_N).
@@ -148,9 +146,9 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   StepResult r;
   StepSummary& s = r.summary;
   const Vec3 sigma_in = StressVec3(start);
-  const int factorizations0 = solvers.factorizations + variational.factorizations;
-  const int krylov0 = solvers.krylov_iterations + variational.krylov_iterations;
-  const int analyses0 = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses();
+  const int factorizations0 = variational.factorizations;
+  const int krylov0 = variational.krylov_iterations;
+  const int analyses0 = variational.cholesky.analyses();
   // The walk along the step: the accepted state, the load fraction reached, the next
   // sub-step's length and the adaptation's counters, (re)started together by begin_walk.
   State cur;
@@ -158,17 +156,12 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   double t = 0, dt = 0;
   int easy = 0;
   int stuck = 0;  // consecutive rejected sub-steps whose Newton made no progress
-  int rejected_in_row = 0;  // consecutive rejected sub-steps (retry watchdog)
-  std::vector<int> flips;   // per disk: left / rejoined the system in the accepted sub-steps
-  bool unloaded = false;  // the unloading retry was used since the last accepted sub-step
   auto begin_walk = [&](double first_dt) {
     cur = start;
     rattler = rattler0;
     t = 0;
     dt = first_dt;
-    easy = stuck = rejected_in_row = 0;
-    flips.clear();
-    unloaded = false;
+    easy = stuck = 0;
   };
   begin_walk(1.0 / o.initial_substeps);
   double min_dt = std::ldexp(1.0, -o.max_halvings);
@@ -206,15 +199,8 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       s.n_rattlers_rejoined += done.rejoined;
       s.n_mechanism_disks += done.mechanism_disks;
       MergeSlips(r.slips, done.slips);
-      flips = std::move(done.flips);
     };
-    const bool watchdog_retry = o.method == SubstepMethod::kSemismooth && o.retry_watchdog_steps > 0 &&
-                                rejected_in_row >= o.retry_watchdog_after;
-    inner.watchdog_steps = watchdog_retry ? std::max(o.watchdog_steps, o.retry_watchdog_steps) : o.watchdog_steps;
-    quasistatic::SubstepResult sub =
-        o.method == SubstepMethod::kVariational
-            ? quasistatic::SolveSubstepVariational(cur, rattler, load, inner, variational, guess)
-            : quasistatic::SolveSubstep(cur, rattler, load, inner, solvers, guess, &flips);
+    quasistatic::SubstepResult sub = quasistatic::SolveSubstepVariational(cur, rattler, load, inner, variational, guess);
     s.iterations += sub.iterations;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
@@ -234,50 +220,14 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       last_valid = true;
       if (sub.iterations <= o.easy_iterations && ++easy >= o.grow_after) dt *= 2, easy = 0;
       stuck = 0;
-      unloaded = false;
-      rejected_in_row = 0;
-      s.n_watchdog_substeps += watchdog_retry;
     } else {
       easy = 0;
-      ++rejected_in_row;
       // Newton that never got below 30 % of its start residual: the difficulty is at the
       // start of the sub-step (a near-critical state), not in its length, and halving repeats
       // the same failure. After two such failures in a row, the sub-step is divided by 16
       // (not below 2·min_dt, so that the last tries still halve).
       const bool no_progress = sub.history.size() > 1 && sub.history.back() > 0.3 * sub.history.front();
       stuck = no_progress ? stuck + 1 : 0;
-      if (stuck == 2 && !unloaded && o.method == SubstepMethod::kSemismooth) {
-        // Stuck at the start: the contacts that slid into `cur` sit exactly on their Coulomb
-        // limit, where rounding picks their element of the generalized Jacobian. A small
-        // unloading (10⁻² of this sub-step's increment, back along it) brings them inside the
-        // cone; the next sub-step reloads from there.
-        StepLoad back = load;
-        for (int a = 0; a < 3; ++a) {
-          if (control.stress_controlled[a]) {
-            const double at_t = sigma_in[a] + t * (control.stress_target[a] - sigma_in[a]);
-            back.stress_target[a] = at_t - 1e-2 * (load.stress_target[a] - at_t);
-          } else {
-            back.strain[a] = -1e-2 * load.strain[a];
-          }
-        }
-        if (!imbalance.empty()) {
-          back.disk_offset.resize(imbalance.size());
-          for (size_t i = 0; i < imbalance.size(); ++i) back.disk_offset[i] = (1.0 - t) * imbalance[i];
-        }
-        quasistatic::SubstepResult u = quasistatic::SolveSubstep(cur, rattler, back, inner, solvers, {}, &flips);
-        s.iterations += u.iterations;
-        s.linear_solves += u.linear_solves;
-        unloaded = true;
-        if (o.verbosity >= 1) std::fprintf(stderr, "  unloading at %.6g: %s, %d iterations\n", t, ToString(u.status), u.iterations);
-        if (u.status == StepSummary::Status::kConverged) {
-          take(u);  // the unloading is part of the path
-          last_valid = false;
-          ++s.n_rejected_substeps;  // the stuck sub-step
-          s.warnings.push_back("stuck at load fraction " + FormatNumber(t) + ": unloaded by 10^-2 of the sub-step (" +
-                               FormatNumber(dt) + " of the step) and reloaded");
-          continue;
-        }
-      }
       ++s.n_rejected_substeps;
       const bool exhausted = dt * 0.5 < min_dt || sub.status == StepSummary::Status::kFailure;
       if (exhausted && !restarted && o.restart_substeps > 0 && sub.status != StepSummary::Status::kFailure) {
@@ -319,14 +269,14 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     r.state = std::move(cur);
     if (rattler_out) *rattler_out = rattler;
   }
-  if (o.verbosity >= 1 && o.method == SubstepMethod::kVariational)
+  if (o.verbosity >= 1)
     std::fprintf(stderr,
                  "  step cpu so far: evaluate %.3f, assemble %.3f, factor %.3f (%d), krylov %.3f (%d), relax %.3f s\n",
                  variational.cpu_evaluate, variational.cpu_assemble, variational.cpu_factor, variational.factorizations,
                  variational.cpu_krylov, variational.krylov_iterations, variational.cpu_relax);
-  s.factorizations = solvers.factorizations + variational.factorizations - factorizations0;
-  s.krylov_iterations = solvers.krylov_iterations + variational.krylov_iterations - krylov0;
-  s.symbolic_analyses = solvers.cholesky.analyses() + solvers.lu.analyses() + variational.cholesky.analyses() - analyses0;
+  s.factorizations = variational.factorizations - factorizations0;
+  s.krylov_iterations = variational.krylov_iterations - krylov0;
+  s.symbolic_analyses = variational.cholesky.analyses() - analyses0;
   Finish(start, r, t0);
   if (s.ok() && !s.residuals.Below(o.tol)) {
     s.status = StepSummary::Status::kNoConvergence;
@@ -422,7 +372,6 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.residual_history.insert(total.residual_history.end(), s.residual_history.begin(), s.residual_history.end());
     total.n_substeps += s.n_substeps;
     total.n_rejected_substeps += s.n_rejected_substeps;
-    total.n_watchdog_substeps += s.n_watchdog_substeps;
     total.n_rattlers_removed += s.n_rattlers_removed;
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
     total.n_mechanism_disks += s.n_mechanism_disks;

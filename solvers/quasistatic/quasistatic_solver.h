@@ -1,7 +1,8 @@
 // The quasistatic engine (DESIGN.md §4–§5, docs/quasistatic.md): from an equilibrated state,
 // apply a load step (per component a stress target or a strain increment) and find the new
-// equilibrium directly, by semismooth Newton on the shared residual (residual.h) with the
-// Coulomb law integrated by an implicit return mapping over the step.
+// equilibrium directly, sub-step by sub-step: the frozen-threshold incremental potential and
+// Newton on the exact residual (residual.h), with the Coulomb law integrated by an implicit
+// return mapping over each sub-step (variational_substep.h).
 //
 //   SolveStep        one step, adaptively sub-stepped (the friction history is path dependent:
 //                    sub-steps follow the load linearly from the input state to the target),
@@ -34,14 +35,6 @@ StepControl StressStep(const Vec3& target);
 // Mixed: components with stress_controlled[a] get target[a], the others strain increment[a].
 StepControl MixedStep(const std::array<bool, 3>& stress_controlled, const Vec3& target, const Vec3& increment);
 
-enum class LinearSolverType {
-  kAuto,            // CHOLMOD while every contact sticks, UMFPACK with sliding
-  kLu,              // UMFPACK always
-  kPreconditioned,  // GMRES preconditioned by the Cholesky factor of the input's sticking
-                    // tangent (no refactorization while the tangent stays close); LU fallback
-};
-const char* ToString(LinearSolverType type);
-
 // What to do with an input state that is not in equilibrium to `tol`.
 enum class InputPolicy {
   kPolish,  // polish it at its own stress targets (a warning in the summary) if its residual
@@ -49,17 +42,12 @@ enum class InputPolicy {
   kRefuse,  // InputError unless its residual is below `tol`
 };
 
-// How one sub-step is solved (docs/quasistatic.md).
-enum class SubstepMethod {
-  kVariational,  // frozen-threshold incremental potential, Newton on the exact residual (default)
-  kSemismooth,   // the first generation: semismooth Newton with a line search on ½|r|²
-};
-const char* ToString(SubstepMethod method);
-// "variational" | "semismooth"; InputError naming the text otherwise.
-SubstepMethod ParseSubstepMethod(const std::string& name);
+// The sub-step formulation named by the CLI's --qs-method and the library's qs_method:
+// "variational", the only one since the semismooth sub-step was removed (issue 12,
+// docs/quasistatic.md). InputError naming the text otherwise.
+void CheckSubstepMethod(const std::string& name);
 
 struct QuasistaticOptions {
-  SubstepMethod method = SubstepMethod::kVariational;
   double tol = 1e-9;             // equilibrium: max|F| (P·d), max|Γ| (P·d²), max|σ−σ_t| (P); > 0
   int max_iterations = 40;       // Newton iterations per sub-step (> 0)
   int initial_substeps = 1;      // sub-steps a step starts with (≥ 1)
@@ -79,30 +67,13 @@ struct QuasistaticOptions {
   int max_status_halvings = 4;
   int grow_after = 2;            // (≥ 1)
   int easy_iterations = 6;       // a converged sub-step with at most this many iterations is easy
-  bool line_search = true;       // backtracking on the merit ½|r|² (Armijo)
-  int max_line_search = 20;      // backtracking steps (> 0)
-  double armijo = 1e-4;          // sufficient decrease coefficient in (0, 0.5)
-  // Watchdog: full Newton steps allowed to raise the merit, at most this many in a row
-  // without a new best (then back to the best iterate and monotone line search). 0: off.
-  int watchdog_steps = 0;        // (≥ 0)
-  // The watchdog for a sub-step retried after `retry_watchdog_after` consecutive rejections
-  // (with `retry_watchdog_steps` free steps; 0: never). Near a stress peak, hundreds of
-  // contacts reach their Coulomb limit in one sub-step, and the monotone line search lets
-  // only a few of them do so per iteration, until the iteration budget runs out at every
-  // sub-step length; full steps find the sliding set in a few iterations. Elsewhere they
-  // cost iterations, hence only on retries.
-  int retry_watchdog_steps = 4;  // (≥ 0)
-  int retry_watchdog_after = 2;  // (≥ 1)
   // Predictor: each sub-step's Newton starts from the previous sub-step's increment (of the
   // same step, or of the previous amplitude of a path), scaled to the load increment, when
   // the load moves in the same direction and the prediction has a lower max residual than x = 0.
   bool predictor = true;
-  LinearSolverType linear_solver = LinearSolverType::kPreconditioned;
-  // kPreconditioned: GMRES iterations with a reused factor before the tangent is refactored
-  // (in [1, 500]).
+  // GMRES iterations of one Newton system, preconditioned by the kept factor (in [1, 500]).
   int max_krylov_iterations = 30;
   bool geometric = true;         // geometric (prestress) terms in the tangent (exact Newton)
-  double neighbor_skin = 0.3;    // Verlet skin (d) for contacts forming during a step (> 0)
   // Disks that lose their force-carrying contacts (or form a local mechanism: zero/negative
   // pivots localised on a few disks) are taken out; they rejoin when they touch again.
   bool remove_rattlers = true;
@@ -124,8 +95,8 @@ struct QuasistaticOptions {
   bool variational_newton = true;
   // Pairs closer than this gap (d; ≥ 0) at the start of a sub-step join it as open contacts
   // (they close without a rebuild, their tangential spring counting from the sub-step's
-  // start); 0: every contact that closes is found at a converged iterate and its spring
-  // starts there, as in the semismooth method (the default: the two then agree to 10⁻¹²).
+  // start); 0 (the default): every contact that closes is found at a converged iterate and
+  // its spring starts there.
   double contact_skin = 0;
   // The line search keeps every disk's move per iteration below this (d; > 0), and the step
   // below max_step times the direction (≥ 1).
@@ -178,12 +149,11 @@ struct StepSummary {
   int iterations = 0;                    // Newton iterations, all sub-steps
   int linear_solves = 0;
   int factorizations = 0;                // numeric factorizations (Cholesky + LU)
-  int krylov_iterations = 0;             // GMRES iterations (LinearSolverType::kPreconditioned)
+  int krylov_iterations = 0;             // GMRES iterations
   int symbolic_analyses = 0;
   std::vector<double> residual_history;  // max residual (P·d) after each iteration, all sub-steps
   int n_substeps = 0;                    // accepted sub-steps
   int n_rejected_substeps = 0;           // halved sub-steps
-  int n_watchdog_substeps = 0;           // accepted sub-steps solved with the retry watchdog
   int n_sliding = 0;                     // sliding contacts at the end
   int n_slid = 0;                        // contacts that slid at some sub-step
   int n_opened = 0;                      // contacts of the input that opened

@@ -25,27 +25,12 @@ StepControl MixedStep(const std::array<bool, 3>& stress_controlled, const Vec3& 
   return c;
 }
 
-const char* ToString(LinearSolverType type) {
-  switch (type) {
-    case LinearSolverType::kAuto: return "auto";
-    case LinearSolverType::kLu: return "lu";
-    case LinearSolverType::kPreconditioned: return "preconditioned";
-  }
-  return "unknown";
-}
-
-const char* ToString(SubstepMethod method) {
-  switch (method) {
-    case SubstepMethod::kVariational: return "variational";
-    case SubstepMethod::kSemismooth: return "semismooth";
-  }
-  return "unknown";
-}
-
-SubstepMethod ParseSubstepMethod(const std::string& name) {
-  if (name == "variational") return SubstepMethod::kVariational;
-  if (name == "semismooth") return SubstepMethod::kSemismooth;
-  throw InputError("--qs-method " + name + ": unknown quasistatic sub-step method (variational | semismooth)");
+void CheckSubstepMethod(const std::string& name) {
+  if (name == "variational") return;
+  if (name == "semismooth")
+    throw InputError("--qs-method semismooth: the semismooth sub-step was removed (docs/quasistatic.md); "
+                     "variational is the only sub-step formulation");
+  throw InputError("--qs-method " + name + ": unknown quasistatic sub-step method (variational)");
 }
 
 namespace {
@@ -69,16 +54,10 @@ void QuasistaticOptions::Validate() const {
           Field("max_status_change_fraction", max_status_change_fraction, "must be in [0, 1]"));
   Require(grow_after >= 1, Field("grow_after", grow_after, "must be >= 1"));
   Require(easy_iterations >= 1, Field("easy_iterations", easy_iterations, "must be >= 1"));
-  Require(max_line_search > 0, Field("max_line_search", max_line_search, "must be > 0"));
-  Require(watchdog_steps >= 0, Field("watchdog_steps", watchdog_steps, "must be >= 0"));
-  Require(retry_watchdog_steps >= 0, Field("retry_watchdog_steps", retry_watchdog_steps, "must be >= 0"));
-  Require(retry_watchdog_after >= 1, Field("retry_watchdog_after", retry_watchdog_after, "must be >= 1"));
   Require(max_krylov_iterations >= 1 && max_krylov_iterations <= 500,
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
   Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
-  Require(armijo > 0 && armijo < 0.5, Field("armijo", armijo, "must be in (0, 0.5)"));
-  Require(std::isfinite(neighbor_skin) && neighbor_skin > 0, Field("neighbor_skin", neighbor_skin, "must be > 0"));
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));
   Require(std::isfinite(max_input_residual) && max_input_residual >= tol,
           Field("max_input_residual", max_input_residual, "must be >= tol"));
@@ -125,8 +104,7 @@ std::string StepSummary::FullReport() const {
   os << "  Newton iterations: " << iterations << ", linear solves: " << linear_solves
      << ", factorizations: " << factorizations << ", symbolic analyses: " << symbolic_analyses
      << ", GMRES iterations: " << krylov_iterations << "\n";
-  os << "  sub-steps: " << n_substeps << " accepted (" << n_watchdog_substeps << " of them with the retry watchdog), "
-     << n_rejected_substeps << " rejected\n";
+  os << "  sub-steps: " << n_substeps << " accepted, " << n_rejected_substeps << " rejected\n";
   os << "  contacts: " << n_sliding << " sliding at the end, " << n_slid << " slid, " << n_opened << " opened, "
      << n_created << " created\n";
   os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined; "

@@ -55,8 +55,7 @@ struct ResidualOptions {
   // Optional, per contact of the system (parallel to contacts()): 1 takes the stiff side of
   // the contact's kink in the generalized Jacobian — the sticking element where it slides,
   // the normal stiffness of a closed contact where it is open (with no force). The residual
-  // is unchanged. The semismooth sub-step uses it for disks whose contacts all slide (their
-  // tangent has no rotational stiffness), the variational one for contacts on a kink.
+  // is unchanged. The variational sub-step uses it for contacts on a kink.
   const std::vector<char>* stick_tangent = nullptr;
   // Optional, per contact of the system: frozen friction thresholds s_c (forces, ≥ 0) in place
   // of μF_N(x). The tangential force is then ReturnToLimit(δ_trial, s_c) (contact_law.h): it

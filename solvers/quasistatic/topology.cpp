@@ -227,6 +227,18 @@ SparseMatrix Symmetric(const SparseMatrix& j) {
   return s;
 }
 
+int NegativePivots(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,
+                   const QuasistaticOptions& options) {
+  ResidualSystem sys(reference, load, rattler);
+  ResidualOptions ro;
+  ro.geometric = options.geometric;
+  Evaluation ev;
+  SparseMatrix j;
+  sys.Evaluate(Eigen::VectorXd::Zero(sys.num_dofs()), ro, &ev, &j);
+  const Inertia in = ComputeInertia(Symmetric(j), 1e-12);
+  return in.ok ? in.negative : 0;
+}
+
 std::vector<double> FrictionThresholds(const Evaluation& ev, double mu) {
   std::vector<double> s(ev.contacts.size(), 0.0);
   for (size_t k = 0; k < s.size(); ++k) s[k] = ev.contacts[k].active ? mu * ev.contacts[k].fn : 0.0;

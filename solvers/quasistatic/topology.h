@@ -73,9 +73,6 @@ struct SubstepResult {
   int mechanism_disks = 0;          // disks regularised as local mechanisms
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
-  // Per disk, how often it left or rejoined the system, this sub-step and the `flips` it was
-  // given (converged only): the rattler hysteresis of the next sub-step of the step.
-  std::vector<int> flips;
   double residual = 0;              // final max residual / P
   // The solution increment of this sub-step per disk (rattlers zero) and the strain ε⃗: the
   // predictor of the next sub-step (SubstepGuess).
@@ -151,6 +148,11 @@ std::vector<int> DisksOfColumns(const ResidualSystem& sys, const std::vector<int
 
 // ½(J + Jᵀ), compressed.
 SparseMatrix Symmetric(const SparseMatrix& j);
+
+// Inertia diagnosis of sym(J) at the reference under `load` (Coulomb tangent): its negative
+// pivots (a step that fails with some is reported unstable).
+int NegativePivots(const State& reference, const std::vector<bool>& rattler, const StepLoad& load,
+                   const QuasistaticOptions& options);
 
 // Rattler-contact cleanup: pushes rattler disks out of overlap with non-rattlers so that
 // they carry nothing, then refreshes the contact forces of those contacts.

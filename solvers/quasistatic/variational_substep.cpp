@@ -778,7 +778,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     return res;
   }
   FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res);
-  res.flips.assign(reference.NumDisks(), 0);
   return res;
 }
 

@@ -16,7 +16,7 @@ namespace {
 granprobe::ProbeOptions FromApi(const ProbeOptions& o) {
   granprobe::ProbeOptions p;
   p.solver = ParseProbeSolver(o.solver);
-  p.quasistatic.method = ParseSubstepMethod(o.qs_method);
+  CheckSubstepMethod(o.qs_method);
   p.base = o.base;
   p.amplitudes = o.amplitudes;
   p.tol = o.tol;

@@ -93,7 +93,7 @@ void RunCampaignCommand(CampaignArgs& a) {
     a.options.sets = SplitCommas(a.sets);
     a.options.engine = ParseCampaignEngine(a.engine);
     a.options.probe.amplitudes = ParseAmplitudes(a.amplitudes);
-    a.options.probe.quasistatic.method = ParseSubstepMethod(a.qs_method);
+    CheckSubstepMethod(a.qs_method);
     campaign = std::make_unique<Campaign>(a.options, mpi.rank() == 0);
   } catch (const InputError& e) {
     if (!mpi.active()) throw;
@@ -174,7 +174,7 @@ void RegisterCampaign(CLI::App& app) {
                   "a contact slides when |slip| > this * |deps| * d")
       ->capture_default_str();
   cmd->add_option("--qs-method", args->qs_method,
-                  "quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
+                  "quasistatic: sub-step formulation: variational, the only one since the semismooth sub-step was removed (docs/quasistatic.md)")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "worker processes (0: all cores); under MPI one per rank")
       ->capture_default_str();

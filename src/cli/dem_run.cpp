@@ -17,7 +17,7 @@ namespace granprobe::cli {
 void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
   cmd.add_option("--engine", a.engine, "engine: dem or quasistatic (quasistatic: equilibrate and biaxial only)")->capture_default_str();
   cmd.add_option("--qs-method", a.qs_method,
-                 "--engine quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
+                 "--engine quasistatic: sub-step formulation: variational, the only one since the semismooth sub-step was removed (docs/quasistatic.md)")
       ->capture_default_str();
   cmd.add_option("--drag", a.dem.relaxation.drag,
                  "relaxation drag rate on fluctuating velocities and spins, units of sqrt(K_N/m_d)")
@@ -42,7 +42,7 @@ std::unique_ptr<Engine> MakeEngine(const EngineArgs& a, bool allow_quasistatic) 
   // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
   if (allow_quasistatic && a.engine == "quasistatic") {
     QuasistaticEngineOptions qo;
-    qo.solver.method = ParseSubstepMethod(a.qs_method);
+    CheckSubstepMethod(a.qs_method);
     return std::make_unique<QuasistaticEngine>(qo);
   }
   Require(a.engine == "dem", "--engine " + a.engine + ": unknown engine for this command (expected " +

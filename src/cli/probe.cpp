@@ -49,7 +49,7 @@ void RunProbeCommand(ProbeArgs& a) {
   // Everything that can be bad input is checked before anything is computed or written.
   Require(!a.output.empty(), "-o: an output file is required");
   a.options.solver = ParseProbeSolver(a.solver);
-  a.options.quasistatic.method = ParseSubstepMethod(a.qs_method);
+  CheckSubstepMethod(a.qs_method);
   a.options.amplitudes = ParseAmplitudes(a.amplitudes);
   a.options.state_id = std::filesystem::path(a.state).stem().string();
   a.options.Validate();
@@ -82,7 +82,7 @@ void RunProbeCommand(ProbeArgs& a) {
     j["sliding"] = sliding;
     j["state"] = a.options.state_id;
     j["solver"] = ToString(a.options.solver);
-    j["qs_method"] = ToString(a.options.quasistatic.method);
+    j["qs_method"] = a.qs_method;
     j["tol"] = a.options.Tolerance();
     j["n_directions"] = s.n_directions;
     j["n_records"] = s.records.size();
@@ -133,7 +133,7 @@ void RegisterProbe(CLI::App& app) {
       ->capture_default_str();
   // Quasistatic engine.
   cmd->add_option("--qs-method", args->qs_method,
-                  "quasistatic: sub-step formulation, variational | semismooth (docs/quasistatic.md)")
+                  "quasistatic: sub-step formulation: variational, the only one since the semismooth sub-step was removed (docs/quasistatic.md)")
       ->capture_default_str();
   cmd->add_option("--qs-contact-skin", args->options.quasistatic.contact_skin,
                   "quasistatic, variational: pairs within this gap (d) join each sub-step as open contacts")

@@ -204,7 +204,7 @@ Campaign::Campaign(const CampaignOptions& options, bool writer) : options_(optio
                   {"tol", p.tol},
                   {"slip_threshold", p.slip_threshold},
                   {"mixed_parameters", options_.mixed_parameters},
-                  {"quasistatic", {{"method", ToString(p.quasistatic.method)},
+                  {"quasistatic", {{"method", "variational"},
                                    {"max_iterations", p.quasistatic.max_iterations},
                                    {"substeps", p.quasistatic.initial_substeps}}},
                   {"dem", {{"ramp_steps", p.dem.ramp_steps}, {"drag", p.dem.dem.drag}, {"max_steps", p.dem.max_steps}}}};

@@ -263,7 +263,7 @@ class CallbacksAndGilTest(unittest.TestCase):
         th = threading.Thread(target=tick)
         th.start()
         t0 = time.monotonic()
-        gp.probe(s, set="inplane", amplitudes=[1, 2, 3])
+        gp.probe(s, set="inplane", amplitudes=list(range(1, 13)))  # long enough to tick through
         t1 = time.monotonic()
         done.set()
         th.join()
