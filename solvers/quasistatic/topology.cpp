@@ -265,7 +265,8 @@ Eigen::VectorXd PredictedStart(const ResidualSystem& sys, const SubstepGuess& gu
 }
 
 void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev,
-                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res) {
+                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res,
+                            State* separated) {
   const State& ref = sys.reference();
   const StepLoad& load = sys.load();
   // Status changes of the reference contacts, and the slips of this sub-step.
@@ -309,9 +310,13 @@ void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x,
     res->dtheta[i] = sys.Rotation(x, i);
   }
   res->dstrain = sys.Strain(x);
-  res->state = sys.ApplySolution(x, options);
   res->rattler = rattler;
-  SeparateRattlers(res->state, res->rattler);
+  if (separated) {
+    res->state = std::move(*separated);
+  } else {
+    res->state = sys.ApplySolution(x, options);
+    SeparateRattlers(res->state, res->rattler);
+  }
   for (int a = 0; a < 3; ++a) {
     if (load.stress_controlled[a]) {
       res->state.control.mode[a] = ControlMode::kStress;

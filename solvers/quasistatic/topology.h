@@ -98,8 +98,11 @@ Eigen::VectorXd PredictedStart(const ResidualSystem& sys, const SubstepGuess& gu
 // Fills a converged sub-step's result at x: the status changes of the reference contacts,
 // the slips of the contacts sliding at x, the increment (the predictor of the next
 // sub-step), the state (rattlers separated, control set to `load`), the rattler set.
+// `separated` (optional): ApplySolution(x, options) with SeparateRattlers(·, rattler) already
+// done, moved into the result instead of computed again.
 void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x, const Evaluation& ev,
-                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res);
+                            const ResidualOptions& options, const std::vector<bool>& rattler, SubstepResult* res,
+                            State* separated = nullptr);
 
 // The force rows (zero for the pinned disk, which has none) and the moment row of a disk.
 struct DiskRows {

@@ -533,19 +533,23 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
 // system) and the rattlers wedged or stuck between non-rattlers join the system (`rebuild`,
 // at most 50 times per sub-step), and Newton goes on; otherwise the sub-step has converged.
 // With frozen thresholds a changed contact set is a failure (the convex problem is on the
-// start's contacts; *res says so).
+// start's contacts; *res says so). *separated receives the state at x with its rattlers
+// separated when it was computed (its validity in *separated_valid), for the sub-step's result.
 enum class AtTolerance { kConverged, kRebuilt, kFailed };
 template <class Rebuild>
 AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
                              const ResidualOptions& exact, const QuasistaticOptions& o, int min_contacts, double residual,
-                             Builder& builder, int* structural_changes, SubstepResult* res, Rebuild&& rebuild) {
+                             Builder& builder, int* structural_changes, SubstepResult* res, Rebuild&& rebuild,
+                             State* separated, bool* separated_valid) {
   const double pressure = sys->reference().params.pressure;
   std::vector<int> join;
   const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
+  *separated_valid = false;
   if (join.empty()) {
-    State separated = sys->ApplySolution(x, exact);
-    SeparateRattlers(separated, builder.rattler());
-    join = StuckRattlers(separated, builder.rattler(), 0.1 * o.tol * pressure);
+    *separated = sys->ApplySolution(x, exact);
+    SeparateRattlers(*separated, builder.rattler());
+    *separated_valid = true;
+    join = StuckRattlers(*separated, builder.rattler(), 0.1 * o.tol * pressure);
   }
   if (!o.remove_rattlers) join.clear();
   if ((added > 0 || !join.empty()) && o.frozen_thresholds) {
@@ -608,6 +612,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     sys->Evaluate(x, exact, &ev, nullptr);
   };
   int structural_changes = 0;
+  State separated;  // the converged iterate's state, rattlers separated (CheckAtTolerance)
+  bool separated_valid = false;
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
   SparseMatrix h, jac;
@@ -619,8 +625,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
     if (nm.max < o.tol || at_floor) {
-      const AtTolerance next =
-          CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes, &res, rebuild);
+      const AtTolerance next = CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes,
+                                                &res, rebuild, &separated, &separated_valid);
       if (next == AtTolerance::kFailed) return res;
       if (next == AtTolerance::kRebuilt) continue;
       converged = true;
@@ -777,7 +783,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                   FormatNumber(res.residual) + ")";
     return res;
   }
-  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res);
+  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res, separated_valid ? &separated : nullptr);
   return res;
 }
 
