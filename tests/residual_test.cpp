@@ -189,6 +189,51 @@ TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
   EXPECT_GT(asym, 1e-2 * st.params.kn * st.params.mu);
 }
 
+// ResidualOptions::disk_blocks: each disk's diagonal block equals the Jacobian's entries to
+// the bit (the variational sub-step's shift is computed from them without assembling H), with
+// frozen thresholds and the symmetric part, on the fixed pattern, with or without the matrix.
+TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
+  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
+  StepLoad load;
+  load.stress_target = Vec3(1.0, 0.9, -0.2);
+  ResidualSystem sys(st, load);
+  DriveEveryThirdContactPastTheLimit(st, &sys);
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 7);
+  ResidualOptions opt;
+  Evaluation ev;
+  sys.Evaluate(x, opt, &ev);
+  ASSERT_GT(ev.n_sliding, 50);
+  std::vector<double> thresholds(ev.contacts.size());
+  for (size_t k = 0; k < thresholds.size(); ++k) thresholds[k] = st.params.mu * ev.contacts[k].fn;
+  ResidualOptions frozen;
+  frozen.thresholds = &thresholds;
+  frozen.symmetric = true;
+  frozen.fixed_pattern = true;
+  std::vector<Eigen::Matrix3d> with_matrix, alone;
+  frozen.disk_blocks = &with_matrix;
+  SparseMatrix h;
+  sys.Evaluate(x, frozen, &ev, &h);
+  frozen.disk_blocks = &alone;
+  sys.Evaluate(x, frozen, &ev, nullptr);
+  ASSERT_EQ(with_matrix.size(), static_cast<size_t>(st.NumDisks()));
+  int compared = 0, nonzero = 0;
+  for (int i = 0; i < st.NumDisks(); ++i)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        const int ra = sys.DiskDof(i, a), cb = sys.DiskDof(i, b);
+        if (ra < 0 || cb < 0) {
+          EXPECT_EQ(with_matrix[i](a, b), 0.0);
+          continue;
+        }
+        EXPECT_EQ(with_matrix[i](a, b), h.coeff(ra, cb)) << i << " " << a << " " << b;
+        EXPECT_EQ(alone[i](a, b), with_matrix[i](a, b)) << i << " " << a << " " << b;
+        ++compared;
+        nonzero += h.coeff(ra, cb) != 0.0;
+      }
+  std::printf("  %d diagonal-block entries compared, %d nonzero\n", compared, nonzero);
+  EXPECT_GT(nonzero, 3 * st.NumDisks());
+}
+
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   // The same driven configuration as the sliding test.
   State st = SqueezedGas(250, 0.86, 12, 0.5, Params());

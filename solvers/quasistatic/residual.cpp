@@ -358,11 +358,13 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   }
   std::vector<Eigen::Triplet<double>> triplets;
   if (jacobian && !fixed) triplets.reserve(contacts_.size() * 81 + 9);
+  if (options.disk_blocks) options.disk_blocks->assign(reference_.NumDisks(), Eigen::Matrix3d::Zero());
+  const bool blocks = jacobian != nullptr || options.disk_blocks != nullptr;
 
   ContactTerms t;
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
     const ResidualContact& c = contacts_[ci];
-    EvaluateContact(ci, Motion(x, c.i), Motion(x, c.j), e, options, jacobian != nullptr, &t);
+    EvaluateContact(ci, Motion(x, c.i), Motion(x, c.j), e, options, blocks, &t);
     if (!t.carries) continue;
     out->contacts[ci] = t.eval;
     out->n_active += t.eval.active;
@@ -373,6 +375,12 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
                          DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
     for (int q = 0; q < 9; ++q)
       if (dofs[q] >= 0) out->residual[dofs[q]] += t.rows[q];
+    if (options.disk_blocks) {
+      const int disk[6] = {c.i, c.i, c.i, c.j, c.j, c.j};
+      for (int q = 0; q < 6; ++q)
+        for (int s = 0; s < 6; ++s)
+          if (dofs[q] >= 0 && dofs[s] >= 0 && disk[q] == disk[s]) (*options.disk_blocks)[disk[q]](q % 3, s % 3) += t.block(q, s);
+    }
     if (!jacobian) continue;
     const Mat99& jl = t.block;
     if (fixed) {

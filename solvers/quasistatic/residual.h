@@ -67,6 +67,10 @@ struct ResidualOptions {
   // Assemble the symmetric part of each contact's Jacobian block and of the cell–cell
   // pressure term, i.e. sym(J) (with `thresholds`: the Hessian of the incremental potential).
   bool symmetric = false;
+  // Optional, per disk of the reference: the disk's diagonal 3×3 block of the Jacobian
+  // (components x, y, θ; zero for dofs the disk does not have), summed in the same order as
+  // the Jacobian's entries (so equal to them to the bit), with or without the Jacobian itself.
+  std::vector<Eigen::Matrix3d>* disk_blocks = nullptr;
 };
 
 // The load of one step, per 3-vector component (11, 22, 12).

@@ -58,7 +58,8 @@ std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, 
   return mask;
 }
 
-// The shift Λ of the Hessian: every disk's diagonal block of `h` (2×2 or 3×3, scaled by K_N
+// The shift Λ of the Hessian: every disk's diagonal block of H (`blocks`, per disk as
+// ResidualOptions::disk_blocks gives them; 2×2 or 3×3 over its dofs, scaled by K_N
 // and K_N·R²) gets its eigenvalues below `floor` (units of K_N) raised to it, along their
 // eigenvectors only (a disk whose rotation is free keeps its translational stiffness).
 // `weak` receives the disks with a mode of curvature below `weak_floor` that carries a
@@ -67,18 +68,19 @@ struct Shift {
   std::vector<Eigen::Triplet<double>> entries;  // (dof, dof, value), symmetric
   int disks = 0;
 };
-Shift DiskShifts(const ResidualSystem& sys, const SparseMatrix& h, const Eigen::VectorXd& r, double floor,
-                 double weak_floor, double force, std::vector<int>* weak) {
+Shift DiskShifts(const ResidualSystem& sys, const std::vector<Eigen::Matrix3d>& blocks, const Eigen::VectorXd& r,
+                 double floor, double weak_floor, double force, std::vector<int>* weak) {
   const State& ref = sys.reference();
   const double root_kn = std::sqrt(ref.params.kn);
   Shift shift;
   weak->clear();
   for (int i = 0; i < ref.NumDisks(); ++i) {
-    int dofs[3], nd = 0;
+    int dofs[3], comp[3], nd = 0;
     double scale[3];
     for (int c = 0; c < 3; ++c)
       if (sys.DiskDof(i, c) >= 0) {
         dofs[nd] = sys.DiskDof(i, c);
+        comp[nd] = c;
         scale[nd] = root_kn * (c == 2 ? ref.radius[i] : 1.0);
         ++nd;
       }
@@ -87,7 +89,7 @@ Shift DiskShifts(const ResidualSystem& sys, const SparseMatrix& h, const Eigen::
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int p = 0; p < nd; ++p) {
       g[p] = r[dofs[p]] / scale[p] * root_kn;  // a force (moments divided by R)
-      for (int q = 0; q < nd; ++q) b(p, q) = h.coeff(dofs[p], dofs[q]) / (scale[p] * scale[q]);
+      for (int q = 0; q < nd; ++q) b(p, q) = blocks[i](comp[p], comp[q]) / (scale[p] * scale[q]);
     }
     for (int p = nd; p < 3; ++p) b(p, p) = 1;  // padding
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
@@ -515,12 +517,15 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
     const int flipped = StiffenCrossedKinks(*eh, e1, mask);
     if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
     if (flipped == 0) break;
+    std::vector<Eigen::Matrix3d> blocks;
     {
       CpuTimer timer(&ls.cpu_assemble);
-      sys.Evaluate(x, frozen, eh, h);
+      ResidualOptions with_blocks = frozen;
+      with_blocks.disk_blocks = &blocks;
+      sys.Evaluate(x, with_blocks, eh, h);
     }
     std::vector<int> ignored;
-    *shift = DiskShifts(sys, *h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
+    *shift = DiskShifts(sys, blocks, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
     *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
     ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
     Eigen::MatrixXd out;
@@ -654,12 +659,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     Evaluation eh;
     {
       CpuTimer timer(&ls.cpu_assemble);
-      sys->Evaluate(x, frozen, &eh, &h);
       sys->Evaluate(x, tangent, &eh, &jac);
     }
-    std::vector<int> weak;
-    Shift shift = DiskShifts(*sys, h, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &weak);
-    const int shifted = shift.disks;
     // The element of each contact in H: a factor of the same system with few changes is kept.
     std::vector<signed char> elements(eh.contacts.size());
     for (size_t k = 0; k < elements.size(); ++k) {
@@ -667,6 +668,21 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
     }
     bool reuse = FactorReusable(ls, *sys, system_id, elements, o);
+    // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
+    bool h_assembled = false;
+    std::vector<Eigen::Matrix3d> h_blocks;
+    auto assemble_h = [&](bool with_matrix) {
+      CpuTimer timer(&ls.cpu_assemble);
+      ResidualOptions with_blocks = frozen;
+      with_blocks.disk_blocks = &h_blocks;
+      Evaluation ignored;
+      sys->Evaluate(x, with_blocks, &ignored, with_matrix ? &h : nullptr);
+      h_assembled = with_matrix;
+    };
+    assemble_h(!reuse);
+    std::vector<int> weak;
+    Shift shift = DiskShifts(*sys, h_blocks, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &weak);
+    const int shifted = shift.disks;
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
     if (!reuse) fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
@@ -690,6 +706,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       krylov = solve(jac, &d, &gmres_ok);
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
+        if (!h_assembled) assemble_h(true);
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         krylov = solve(jac, &d, &gmres_ok);
