@@ -56,9 +56,11 @@ def main():
     a = ap.parse_args()
     os.makedirs(a.outdir, exist_ok=True)
     runs = {}  # name -> (executable, qs method or None)
-    for k, spec in enumerate(a.runs.split(",")):
+    for k, spec in enumerate(a.runs.split(",")):  # (an executable's path may not hold ':' or ',')
         name, _, rest = spec.rpartition("=") if "=" in spec else ("run%d" % (k + 1), "", spec)
         exe, _, method = rest.partition(":")
+        if name in runs:
+            sys.exit("qs_methods.py: run name %s given twice" % name)
         runs[name] = (exe, method or None)
     methods = list(runs)
     jobs = []  # (label, probe arguments)
@@ -83,6 +85,8 @@ def main():
             for m in methods:
                 out = os.path.join(a.outdir, "%s_%s_%s.csv" % (stem, label, m))
                 exe, method = runs[m]
+                if os.path.exists(out):
+                    os.remove(out)  # a run that writes nothing must not show an older table
                 cmd = [exe, "probe", state, "--polish", "--quiet", "--amplitudes", a.amplitudes, "-o", out] + args
                 if method:
                     cmd += ["--qs-method", method]

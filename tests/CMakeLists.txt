@@ -13,9 +13,12 @@ endforeach()
 
 # The CLI runs CHOLMOD's OpenMP regions on the calling thread (src/cli/serial_openmp.cpp): the
 # dynamic linker must bind CHOLMOD's GOMP_parallel to the executable's, not to libgomp's.
-add_test(NAME cli_serial_openmp_binding COMMAND env LD_BIND_NOW=1 LD_DEBUG=bindings $<TARGET_FILE:granprobe> --version)
-set_tests_properties(cli_serial_openmp_binding PROPERTIES
-  PASS_REGULAR_EXPRESSION "libcholmod[^\n]* to [^\n]*granprobe [^\n]*GOMP_parallel")
+# (Debian's CHOLMOD is built with OpenMP; the test assumes it, as the CLI's OpenMP link does.)
+if(OpenMP_CXX_FOUND)
+  add_test(NAME cli_serial_openmp_binding COMMAND env LD_BIND_NOW=1 LD_DEBUG=bindings $<TARGET_FILE:granprobe> --version)
+  set_tests_properties(cli_serial_openmp_binding PROPERTIES
+    PASS_REGULAR_EXPRESSION "libcholmod[^\n]* to [^\n]*granprobe [^\n]*GOMP_parallel")
+endif()
 
 # The library as a package (issue 16, docs/api.md). Not in sanitizer builds (no shared
 # library, no Python module there: docs/reliability.md).

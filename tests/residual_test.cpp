@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "solvers/quasistatic/krylov.h"
 #include "solvers/quasistatic/sparse_solver.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
@@ -209,6 +210,9 @@ TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
   frozen.thresholds = &thresholds;
   frozen.symmetric = true;
   frozen.fixed_pattern = true;
+  std::vector<char> mask(ev.contacts.size(), 0);  // the sub-step's kink mask: some stiff sides
+  for (size_t k = 0; k < mask.size(); k += 5) mask[k] = 1;
+  frozen.stick_tangent = &mask;
   std::vector<Eigen::Matrix3d> with_matrix, alone;
   frozen.disk_blocks = &with_matrix;
   SparseMatrix h;
@@ -396,6 +400,37 @@ TEST(SparseSolver, CholeskySolvesAndReusesTheAnalysis) {
   EXPECT_TRUE(again.ok());
   EXPECT_TRUE(again.reused_analysis);
   EXPECT_EQ(chol.analyses(), 1);
+}
+
+// GMRES preconditioned by the factor of a nearby matrix, in a weighted norm: it converges,
+// and its first preconditioned vector scaled by first_direction is the preconditioner applied
+// to b (the variational sub-step's frozen-threshold direction); 0 when b = 0 or when the
+// preconditioner fails.
+TEST(SparseSolver, GmresFirstDirectionIsThePreconditionedRightHandSide) {
+  const SparseMatrix a = Laplacian1d(60, 0.01);
+  CholeskySolver near;
+  ASSERT_TRUE(near.Factorize(Laplacian1d(60, 0.05)).ok());
+  const Eigen::VectorXd b = Eigen::VectorXd::Random(60);
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(60);
+  for (int k = 0; k < 60; k += 3) w[k] = 0.25;
+  auto precond = [&](const Eigen::VectorXd& v, Eigen::VectorXd* z) { return near.SolveVector(v, z); };
+  quasistatic::GmresWorkspace ws;
+  Eigen::VectorXd x, mb;
+  bool converged = false;
+  const int its = quasistatic::Gmres(a, b, w, precond, 1e-10, 60, &x, &converged, &ws);
+  ASSERT_TRUE(converged);
+  EXPECT_GT(its, 1);
+  EXPECT_LT((a * x - b).norm(), 1e-8 * b.norm());
+  ASSERT_TRUE(near.SolveVector(b, &mb));
+  const Eigen::VectorXd first = ws.first_direction * ws.z.col(0);
+  std::printf("  %d iterations; |first - M^-1 b| / |M^-1 b| = %.3e\n", its, (first - mb).norm() / mb.norm());
+  EXPECT_LT((first - mb).norm(), 1e-13 * mb.norm());
+  quasistatic::Gmres(a, Eigen::VectorXd::Zero(60), w, precond, 1e-10, 60, &x, &converged, &ws);
+  EXPECT_EQ(ws.first_direction, 0.0);
+  auto failing = [](const Eigen::VectorXd&, Eigen::VectorXd*) { return false; };
+  quasistatic::Gmres(a, b, w, failing, 1e-10, 60, &x, &converged, &ws);
+  EXPECT_FALSE(converged);
+  EXPECT_EQ(ws.first_direction, 0.0);
 }
 
 TEST(SparseSolver, CholeskyDetectsIndefiniteAndInertiaCountsPivots) {

@@ -20,7 +20,6 @@
 
 #include "solvers/quasistatic/ipopt_step_nlp.h"
 #include "solvers/quasistatic/topology.h"
-#include "solvers/quasistatic/topology.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contact_law.h"
 #include "src/model/error.h"

@@ -74,8 +74,9 @@ struct QuasistaticOptions {
   // GMRES iterations of one Newton system, preconditioned by the kept factor (in [1, 500]).
   int max_krylov_iterations = 30;
   bool geometric = true;         // geometric (prestress) terms in the tangent (exact Newton)
-  // Disks that lose their force-carrying contacts (or form a local mechanism: zero/negative
-  // pivots localised on a few disks) are taken out; they rejoin when they touch again.
+  // Rattlers (out of the system) rejoin it when they are wedged or stuck between
+  // non-rattlers at a converged iterate (docs/quasistatic.md, "Rattlers"); false: never. No
+  // disk is taken out during a step.
   bool remove_rattlers = true;
   // Load limit: a step whose strain |ε⃗| from the input grows beyond this (absolute, e.g. a
   // sliding mechanism that carries no more load) is reported kLoadLimit. (> 0)
@@ -148,7 +149,7 @@ struct StepSummary {
   std::vector<std::string> warnings;     // e.g. the input was polished first
   int iterations = 0;                    // Newton iterations, all sub-steps
   int linear_solves = 0;
-  int factorizations = 0;                // numeric factorizations (Cholesky + LU)
+  int factorizations = 0;                // numeric (Cholesky) factorizations
   int krylov_iterations = 0;             // GMRES iterations
   int symbolic_analyses = 0;
   std::vector<double> residual_history;  // max residual (P·d) after each iteration, all sub-steps

@@ -1,7 +1,8 @@
 // Small interface over the SuiteSparse direct solvers used by the stiffness analysis and the
 // quasistatic Newton solver (DESIGN.md §3, §5):
 //   CholeskySolver — CHOLMOD supernodal LLᵀ of a symmetric positive-definite matrix,
-//   LuSolver       — UMFPACK LU of a general square matrix (sliding contacts: unsymmetric),
+//   LuSolver       — UMFPACK LU of a general square matrix (unsymmetric tangents; not used by
+//                    the quasistatic solver since its semismooth sub-step was removed),
 //   ComputeInertia — simplicial LDLᵀ pivots (counts of negative / zero pivots and where).
 // The symbolic analysis (fill-reducing ordering, elimination tree) is computed once and reused
 // as long as the sparsity pattern of the matrix does not change. Factorize/Solve return a

@@ -161,8 +161,8 @@ std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorX
 // Adds the overlapping pairs of non-rattlers that are not contacts of the system yet, with
 // δ = 0 at x. Returns the number added; `rejoin` receives the rattlers wedged between
 // non-rattlers (overlapping them with no position of their own that overlaps none: a rattler
-// left overlapping one would load it outside the system; in the system it either finds its
-// equilibrium or its contacts open and it leaves again, see PeelRattlers). Rattlers that only
+// left overlapping one would load it outside the system; in the system it finds its
+// equilibrium, or its contacts open and the shift of its Hessian block holds it). Rattlers that only
 // graze their cage stay out: SeparateRattlers moves them clear at the end of the sub-step.
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
                       std::vector<int>* rejoin, int min_contacts) {

@@ -39,10 +39,10 @@ void AddEngineOptions(CLI::App& cmd, EngineArgs& a) {
 }
 
 std::unique_ptr<Engine> MakeEngine(const EngineArgs& a, bool allow_quasistatic) {
+  CheckSubstepMethod(a.qs_method);  // whatever the engine: a removed method is always bad input
   // --engine quasistatic: Newton to equilibrium (src/protocols/quasistatic_engine.h).
   if (allow_quasistatic && a.engine == "quasistatic") {
     QuasistaticEngineOptions qo;
-    CheckSubstepMethod(a.qs_method);
     return std::make_unique<QuasistaticEngine>(qo);
   }
   Require(a.engine == "dem", "--engine " + a.engine + ": unknown engine for this command (expected " +
