@@ -3,6 +3,7 @@
 #include "solvers/quasistatic/residual.h"
 
 #include <cmath>
+#include <memory>
 #include <cstdio>
 #include <random>
 
@@ -60,6 +61,15 @@ void DriveEveryThirdContactPastTheLimit(const State& st, ResidualSystem* sys) {
     const double fn = st.params.kn * (st.radius[c.i] + st.radius[c.j] - c.branch_ref.norm());
     c.delta0 = (k % 2 ? 2.0 : -2.0) * st.params.mu * fn / st.params.kt;
   }
+}
+
+// The driven configuration of the sliding tests: the 250-disk gas under `load`, every third
+// contact past its limit.
+std::unique_ptr<ResidualSystem> DrivenGas(const StepLoad& load) {
+  const State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
+  auto sys = std::make_unique<ResidualSystem>(st, load);
+  DriveEveryThirdContactPastTheLimit(st, sys.get());
+  return sys;
 }
 
 // Max over entries of |J_ij − J_fd,ij| / max_k |J_ik| (each row on its own scale: force rows,
@@ -167,13 +177,13 @@ TEST(Residual, JacobianMatchesFiniteDifferencesStick) {
 }
 
 TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
-  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
   StepLoad load;
   load.stress_controlled = {true, false, true};  // mixed control: ε22 imposed
   load.stress_target = Vec3(1.0, 0.0, -0.2);
   load.strain = Vec3(0.0, 2e-3, 0.0);
-  ResidualSystem sys(st, load);
-  DriveEveryThirdContactPastTheLimit(st, &sys);
+  const auto driven = DrivenGas(load);
+  ResidualSystem& sys = *driven;
+  const State& st = sys.reference();
   EXPECT_EQ(sys.StrainDof(1), -1);
   const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
   ResidualOptions opt;
@@ -194,11 +204,11 @@ TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
 // the bit (the variational sub-step's shift is computed from them without assembling H), with
 // frozen thresholds and the symmetric part, on the fixed pattern, with or without the matrix.
 TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
-  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
   StepLoad load;
   load.stress_target = Vec3(1.0, 0.9, -0.2);
-  ResidualSystem sys(st, load);
-  DriveEveryThirdContactPastTheLimit(st, &sys);
+  const auto driven = DrivenGas(load);
+  const ResidualSystem& sys = *driven;
+  const State& st = sys.reference();
   const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 7);
   ResidualOptions opt;
   Evaluation ev;
@@ -240,11 +250,11 @@ TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
 
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   // The same driven configuration as the sliding test.
-  State st = SqueezedGas(250, 0.86, 12, 0.5, Params());
   StepLoad load;
   load.stress_target = Vec3(1.0, 1.0, -0.2);
-  ResidualSystem sys(st, load);
-  DriveEveryThirdContactPastTheLimit(st, &sys);
+  const auto driven = DrivenGas(load);
+  const ResidualSystem& sys = *driven;
+  const State& st = sys.reference();
   const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
   ResidualOptions coulomb;
   coulomb.geometric = false;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <time.h>
@@ -372,6 +373,32 @@ bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std
   return changes <= max_changes;
 }
 
+// The frozen-threshold direction (H + Λ)⁻¹(−r) by the kept factor: GMRES's first
+// preconditioned vector when GMRES ran (`from_gmres`), else one solve; empty if that fails.
+Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::VectorXd& rhs, bool from_gmres) {
+  if (from_gmres && ls.gmres.first_direction > 0) return ls.gmres.first_direction * ls.gmres.z.col(0);
+  Eigen::MatrixXd out;
+  if (!ls.cholesky.Solve(rhs, &out)) return {};
+  return out.col(0);
+}
+
+// The frozen-threshold Hessian at x: its disks' diagonal blocks always, H itself into *h when
+// h is given (only when it is to be factored), the evaluation into *eh; and the shift Λ the
+// blocks give (DiskShifts; the weak disks into *weak).
+Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& frozen,
+                    const Eigen::VectorXd& residual, const QuasistaticOptions& o, VariationalSolvers& ls,
+                    Evaluation* eh, SparseMatrix* h, std::vector<int>* weak) {
+  std::vector<Eigen::Matrix3d> blocks;
+  {
+    CpuTimer timer(&ls.cpu_assemble);
+    ResidualOptions with_blocks = frozen;
+    with_blocks.disk_blocks = &blocks;
+    sys.Evaluate(x, with_blocks, eh, h);
+  }
+  return DiskShifts(sys, blocks, residual, o.shift_floor, o.relax_floor, 10 * o.tol * sys.reference().params.pressure,
+                    weak);
+}
+
 // The result of a sub-step whose shifted Hessian could not be factored: `unstable` (not
 // positive definite, naming the disk of the failed pivot) or `failure`.
 SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int iterations, SubstepResult res) {
@@ -508,7 +535,6 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
                         const Evaluation& ev, const Eigen::VectorXd& rhs, const std::vector<signed char>& elements,
                         const QuasistaticOptions& o, VariationalSolvers& ls, std::vector<char>* mask, Evaluation* eh,
                         SparseMatrix* h, Shift* shift, FactorInfo* fi, Eigen::VectorXd* d) {
-  const double pressure = sys.reference().params.pressure;
   ResidualOptions fz = exact;
   fz.thresholds = &s;
   for (int pass = 0; pass < 3; ++pass) {
@@ -517,15 +543,8 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
     const int flipped = StiffenCrossedKinks(*eh, e1, mask);
     if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
     if (flipped == 0) break;
-    std::vector<Eigen::Matrix3d> blocks;
-    {
-      CpuTimer timer(&ls.cpu_assemble);
-      ResidualOptions with_blocks = frozen;
-      with_blocks.disk_blocks = &blocks;
-      sys.Evaluate(x, with_blocks, eh, h);
-    }
     std::vector<int> ignored;
-    *shift = DiskShifts(sys, blocks, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &ignored);
+    *shift = FrozenHessian(sys, x, frozen, ev.residual, o, ls, eh, h, &ignored);
     *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
     ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
     Eigen::MatrixXd out;
@@ -539,22 +558,20 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
 // at most 50 times per sub-step), and Newton goes on; otherwise the sub-step has converged.
 // With frozen thresholds a changed contact set is a failure (the convex problem is on the
 // start's contacts; *res says so). *separated receives the state at x with its rattlers
-// separated when it was computed (its validity in *separated_valid), for the sub-step's result.
+// separated when it was computed (empty otherwise), for the sub-step's result.
 enum class AtTolerance { kConverged, kRebuilt, kFailed };
 template <class Rebuild>
 AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
                              const ResidualOptions& exact, const QuasistaticOptions& o, int min_contacts, double residual,
                              Builder& builder, int* structural_changes, SubstepResult* res, Rebuild&& rebuild,
-                             State* separated, bool* separated_valid) {
+                             std::optional<State>* separated) {
   const double pressure = sys->reference().params.pressure;
   std::vector<int> join;
   const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts);
-  *separated_valid = false;
+  separated->reset();
   if (join.empty()) {
-    *separated = sys->ApplySolution(x, exact);
-    SeparateRattlers(*separated, builder.rattler());
-    *separated_valid = true;
-    join = StuckRattlers(*separated, builder.rattler(), 0.1 * o.tol * pressure);
+    SeparateRattlers(separated->emplace(sys->ApplySolution(x, exact)), builder.rattler());
+    join = StuckRattlers(**separated, builder.rattler(), 0.1 * o.tol * pressure);
   }
   if (!o.remove_rattlers) join.clear();
   if ((added > 0 || !join.empty()) && o.frozen_thresholds) {
@@ -617,8 +634,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     sys->Evaluate(x, exact, &ev, nullptr);
   };
   int structural_changes = 0;
-  State separated;  // the converged iterate's state, rattlers separated (CheckAtTolerance)
-  bool separated_valid = false;
+  std::optional<State> separated;  // the converged iterate's state, rattlers separated
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
   SparseMatrix h, jac;
@@ -631,7 +647,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
     if (nm.max < o.tol || at_floor) {
       const AtTolerance next = CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes,
-                                                &res, rebuild, &separated, &separated_valid);
+                                                &res, rebuild, &separated);
       if (next == AtTolerance::kFailed) return res;
       if (next == AtTolerance::kRebuilt) continue;
       converged = true;
@@ -669,19 +685,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     }
     bool reuse = FactorReusable(ls, *sys, system_id, elements, o);
     // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
-    bool h_assembled = false;
-    std::vector<Eigen::Matrix3d> h_blocks;
-    auto assemble_h = [&](bool with_matrix) {
-      CpuTimer timer(&ls.cpu_assemble);
-      ResidualOptions with_blocks = frozen;
-      with_blocks.disk_blocks = &h_blocks;
-      Evaluation ignored;
-      sys->Evaluate(x, with_blocks, &ignored, with_matrix ? &h : nullptr);
-      h_assembled = with_matrix;
-    };
-    assemble_h(!reuse);
     std::vector<int> weak;
-    Shift shift = DiskShifts(*sys, h_blocks, ev.residual, o.shift_floor, o.relax_floor, 10 * o.tol * pressure, &weak);
+    Evaluation eh_frozen;
+    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, ls, &eh_frozen, reuse ? nullptr : &h, &weak);
     const int shifted = shift.disks;
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
@@ -706,7 +712,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       krylov = solve(jac, &d, &gmres_ok);
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
-        if (!h_assembled) assemble_h(true);
+        {
+          CpuTimer timer(&ls.cpu_assemble);
+          sys->Evaluate(x, frozen, &eh_frozen, &h);
+        }
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         krylov = solve(jac, &d, &gmres_ok);
@@ -719,17 +728,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // definite), and the yardstick of the Newton direction, which the non-associated tangent
     // can make arbitrarily long (it may be singular where H is not: a disk pair whose mode only
     // the μ-coupling drives).
-    Eigen::VectorXd d_frozen;
-    if (krylov > 0 && ls.gmres.first_direction > 0) {
-      d_frozen = ls.gmres.first_direction * ls.gmres.z.col(0);  // GMRES's first vector
-    } else {
-      Eigen::MatrixXd out;
-      if (!ls.cholesky.Solve(rhs, &out)) {
-        res.status = StepSummary::Status::kFailure;
-        res.message = "Cholesky solve failed";
-        return res;
-      }
-      d_frozen = out.col(0);
+    const Eigen::VectorXd d_frozen = FrozenDirection(ls, rhs, krylov > 0);
+    if (d_frozen.size() == 0) {
+      res.status = StepSummary::Status::kFailure;
+      res.message = "Cholesky solve failed";
+      return res;
     }
     const int nd = sys->num_disk_dofs();
     const double frozen_length = d_frozen.head(nd).cwiseAbs().maxCoeff();
@@ -800,7 +803,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                   FormatNumber(res.residual) + ")";
     return res;
   }
-  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res, separated_valid ? &separated : nullptr);
+  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res, separated ? &*separated : nullptr);
   return res;
 }
 
