@@ -311,6 +311,80 @@ TEST(IncrementalPotential, FrozenThresholdSubstepMatchesIpopt) {
   EXPECT_GT(dc, 1e3 * de);
 }
 
+// The factor of the previous sub-step serves only the first iteration of the next one
+// (QuasistaticOptions::refactor_second_iteration): its second iteration refactors, so the
+// factor then belongs to the sub-step's own system. Without the rule the inherited factor is
+// kept as long as GMRES converges with it. Both give the same equilibrium.
+TEST(VariationalFactor, SecondIterationRefactorsAnInheritedFactor) {
+  const State& st = testing::QsPacking();
+  StepLoad load;
+  load.stress_controlled = {true, true, true};
+  const Vec3 step(-0.004, 0.006, 0.0016);
+  load.stress_target = StressVec3(st) + step;
+  struct Run {
+    quasistatic::SubstepResult second;
+    int factorizations = 0;  // in the second sub-step
+    bool own_factor = false;  // the factor at the end is of the second sub-step's system
+  };
+  auto run = [&](bool rule) {
+    QuasistaticOptions o;
+    o.refactor_second_iteration = rule;
+    quasistatic::VariationalSolvers ls;
+    const quasistatic::SubstepResult first = quasistatic::SolveSubstepVariational(st, FindRattlers(st), load, o, ls);
+    EXPECT_EQ(first.status, StepSummary::Status::kConverged) << first.message;
+    StepLoad next = load;
+    next.stress_target = load.stress_target + step;
+    const int f0 = ls.factorizations;
+    const std::uint64_t systems0 = ls.systems_built;
+    Run r;
+    r.second = quasistatic::SolveSubstepVariational(first.state, first.rattler, next, o, ls,
+                                                    quasistatic::SubstepGuess{&first, 1.0});
+    r.factorizations = ls.factorizations - f0;
+    r.own_factor = ls.factor_system > systems0;
+    std::printf("  rule %d: second sub-step %d iterations, %d factorizations, own factor %d\n", rule ? 1 : 0,
+                r.second.iterations, r.factorizations, r.own_factor ? 1 : 0);
+    return r;
+  };
+  const Run with = run(true), without = run(false);
+  ASSERT_EQ(with.second.status, StepSummary::Status::kConverged) << with.second.message;
+  ASSERT_EQ(without.second.status, StepSummary::Status::kConverged) << without.second.message;
+  ASSERT_GE(with.second.iterations, 2);  // the rule has an iteration to act on
+  EXPECT_GE(with.factorizations, 1);
+  EXPECT_TRUE(with.own_factor);
+  EXPECT_EQ(without.factorizations, 0);  // the inherited factor serves the whole sub-step
+  EXPECT_FALSE(without.own_factor);
+  const Vec3 ew = StrainVec3(with.second.state.cell, st.cell), eo = StrainVec3(without.second.state.cell, st.cell);
+  EXPECT_LT((ew - eo).norm() / ew.norm(), 1e-7);
+}
+
+// ... unless the inherited factor solved the first Newton system in one GMRES iteration (H + Λ
+// is then the tangent there, as in an elastic sub-step): it is kept. A factor computed
+// instead where a whole contact family of the lattice slides has a collective soft mode
+// (QuasistaticLattice.SlidingBeyondMuPHalvesTheShearStiffness stalled with it).
+TEST(VariationalFactor, AnInheritedFactorThatSolvesTheFirstSystemIsKept) {
+  const State st = testing::QsLattice(1e5, 1e-5);
+  const double p = StressVec3(st)[0];
+  StepLoad load;
+  load.stress_controlled = {true, true, true};
+  const Vec3 step(0, 0, std::sqrt(2.0) * 0.1 * p);  // elastic: below μP
+  load.stress_target = StressVec3(st) + step;
+  QuasistaticOptions o;
+  ASSERT_TRUE(o.refactor_second_iteration);
+  quasistatic::VariationalSolvers ls;
+  const quasistatic::SubstepResult first = quasistatic::SolveSubstepVariational(st, FindRattlers(st), load, o, ls);
+  ASSERT_EQ(first.status, StepSummary::Status::kConverged) << first.message;
+  StepLoad next = load;
+  next.stress_target = load.stress_target + step;
+  const int f0 = ls.factorizations, k0 = ls.krylov_iterations;
+  const quasistatic::SubstepResult second = quasistatic::SolveSubstepVariational(first.state, first.rattler, next, o, ls);
+  ASSERT_EQ(second.status, StepSummary::Status::kConverged) << second.message;
+  std::printf("  second sub-step: %d iterations, %d factorizations, %d GMRES iterations\n", second.iterations,
+              ls.factorizations - f0, ls.krylov_iterations - k0);
+  ASSERT_GE(second.iterations, 2);  // the rule had an iteration to act on
+  EXPECT_EQ(ls.factorizations - f0, 0);
+  EXPECT_EQ(second.slips.size(), 0u);
+}
+
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
 // the error, anything else is unknown (the CLI's --qs-method and the library's qs_method).
 TEST(SubstepMethods, OnlyVariationalIsAccepted) {

@@ -115,6 +115,11 @@ struct QuasistaticOptions {
   int refactor_changes_min = 50;
   double refactor_changes_fraction = 0.05;
   int refactor_krylov_iterations = 20;  // in [1, max_krylov_iterations]
+  // The second Newton iteration of a sub-step refactors when the factor it holds is of
+  // another system (the previous sub-step's, kept for the first iteration) and needed more
+  // than one GMRES iteration for the first Newton system; false: that factor is kept under
+  // the rules above (docs/performance.md, ninth session).
+  bool refactor_second_iteration = true;
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
   // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.

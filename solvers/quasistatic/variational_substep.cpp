@@ -355,17 +355,24 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_
   return fi;
 }
 
-// The kept factor serves this iteration: the same dof layout and, within the system it was
-// computed for, at most max(refactor_changes_min, refactor_changes_fraction × contacts)
-// contact elements changed. A factor of another system of the same layout (the next
-// sub-step's) is kept too: it only preconditions GMRES, which refactors when it fails or
-// needs more than refactor_krylov_iterations.
+// The kept factor serves iteration `it` of the sub-step: the same dof layout and, within the
+// system it was computed for, at most max(refactor_changes_min, refactor_changes_fraction ×
+// contacts) contact elements changed. A factor of another system of the same layout (the
+// previous sub-step's) serves the sub-step's first iteration, whose loose solve from the
+// predicted start it preconditions well enough; from the second iteration on
+// (refactor_second_iteration) the factor is of this sub-step's own system, computed where
+// the first Newton step put the sliding set — unless the inherited one solved the first
+// Newton system in one GMRES iteration (`first_krylov`: it is the tangent there, as in an
+// elastic sub-step; a factor computed where a whole contact family of a lattice slides
+// has a collective soft mode instead). Otherwise GMRES refactors when it fails or needs
+// more than refactor_krylov_iterations.
 bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std::uint64_t system_id,
-                    const std::vector<signed char>& elements, const QuasistaticOptions& o) {
+                    const std::vector<signed char>& elements, int it, int first_krylov, const QuasistaticOptions& o) {
   if (!ls.factor_valid || ls.force_refactor || ls.factor_dofs != sys.num_dofs() || ls.factor_rattlers != sys.rattler() ||
       ls.factor_stress != sys.load().stress_controlled)
     return false;
-  if (ls.factor_system != system_id || ls.factor_elements.size() != elements.size()) return true;
+  if (ls.factor_system != system_id) return !(o.refactor_second_iteration && it == 1 && first_krylov > 1);
+  if (ls.factor_elements.size() != elements.size()) return true;
   int changes = 0;
   for (size_t k = 0; k < elements.size(); ++k) changes += elements[k] != ls.factor_elements[k];
   const int max_changes =
@@ -637,6 +644,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   std::optional<State> separated;  // the converged iterate's state, rattlers separated
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
+  int first_krylov = 0;  // GMRES iterations of the first Newton system (FactorReusable)
   SparseMatrix h, jac;
   for (int it = 0; it <= o.max_iterations; ++it) {
     const Norms nm = Measure(*sys, ev, pressure);
@@ -683,7 +691,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       const ContactEvaluation& ce = eh.contacts[k];
       elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
     }
-    bool reuse = FactorReusable(ls, *sys, system_id, elements, o);
+    bool reuse = FactorReusable(ls, *sys, system_id, elements, it, first_krylov, o);
     // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
     std::vector<int> weak;
     Evaluation eh_frozen;
@@ -710,6 +718,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, &prev_eta), o.max_krylov_iterations,
                               ls};
       krylov = solve(jac, &d, &gmres_ok);
+      if (it == 0) first_krylov = gmres_ok ? krylov : o.max_krylov_iterations;
       if (!gmres_ok && reuse) {
         // The kept factor no longer preconditions well: refactor and solve again.
         {
