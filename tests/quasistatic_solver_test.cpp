@@ -266,6 +266,11 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   EXPECT_THROW(o.Validate(), InputError);
   o.refactor_krylov_iterations = 0;
   EXPECT_THROW(o.Validate(), InputError);
+  o = QuasistaticOptions{};
+  o.collective_shift_step = 1;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.collective_shift_step = NAN;
+  EXPECT_THROW(o.Validate(), InputError);
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);

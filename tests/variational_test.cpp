@@ -385,6 +385,50 @@ TEST(VariationalFactor, AnInheritedFactorThatSolvesTheFirstSystemIsKept) {
   EXPECT_EQ(second.slips.size(), 0u);
 }
 
+// A factor computed where the whole horizontal contact family of the sheared lattice slides
+// has a collective soft mode (their common slip against the disks' spins), which the
+// per-disk shift does not see: its direction is far too long, and the line
+// search takes 10⁻⁶ of it, again and again. QuasistaticOptions::collective_shift_step shifts
+// every disk after such a step and refactors, and the sub-step converges with the whole
+// family on its Coulomb limit. Forced here by refactoring at every element change.
+TEST(VariationalFactor, CollectiveShiftGetsPastALatticesSoftMode) {
+  const State st = testing::QsLattice(1e5, 1e-5);
+  const double p = StressVec3(st)[0], mu = st.params.mu;
+  auto shear = [&](double tau) {
+    StepLoad load;
+    load.stress_controlled = {true, true, true};
+    load.stress_target = StressVec3(st) + Vec3(0, 0, std::sqrt(2.0) * tau);
+    return load;
+  };
+  QuasistaticOptions o;
+  quasistatic::VariationalSolvers ls0;
+  const quasistatic::SubstepResult half = quasistatic::SolveSubstepVariational(st, FindRattlers(st), shear(0.2 * p), o, ls0);
+  ASSERT_EQ(half.status, StepSummary::Status::kConverged) << half.message;
+  ASSERT_EQ(half.slips.size(), 0u);  // elastic below μP
+  o.refactor_changes_min = 0;
+  o.refactor_changes_fraction = 0;
+  auto beyond = [&](bool collective) {
+    QuasistaticOptions q = o;
+    q.collective_shift_step = collective ? QuasistaticOptions{}.collective_shift_step : 0.0;
+    quasistatic::VariationalSolvers ls;
+    return quasistatic::SolveSubstepVariational(half.state, half.rattler, shear(0.4 * p), q, ls);
+  };
+  const quasistatic::SubstepResult with = beyond(true), without = beyond(false);
+  std::printf("  collective shift: %s in %d iterations; without: %s in %d iterations (residual %.3g)\n",
+              ToString(with.status), with.iterations, ToString(without.status), without.iterations, without.residual);
+  ASSERT_EQ(with.status, StepSummary::Status::kConverged) << with.message;
+  EXPECT_LE(with.iterations, 10);
+  int family = 0, sliding = 0;
+  for (const Contact& c : with.state.contacts) {
+    if (std::abs(with.state.Branch(c).normalized().x()) <= 0.99) continue;
+    ++family;
+    if (c.sliding && std::abs(std::abs(c.ft) - mu * c.fn) <= 1e-12 * c.fn) ++sliding;
+  }
+  EXPECT_EQ(family, st.NumDisks());
+  EXPECT_EQ(sliding, family);
+  EXPECT_TRUE(without.status != StepSummary::Status::kConverged || without.iterations > 3 * with.iterations);
+}
+
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
 // the error, anything else is unknown (the CLI's --qs-method and the library's qs_method).
 TEST(SubstepMethods, OnlyVariationalIsAccepted) {

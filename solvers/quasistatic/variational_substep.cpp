@@ -645,6 +645,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
   int first_krylov = 0;  // GMRES iterations of the first Newton system (FactorReusable)
+  // A shift of every disk (units of K_N, as shift_floor) after a line search that could
+  // take almost nothing of its direction (collective_shift_step): a collective soft mode.
+  double collective_shift = 0;
   SparseMatrix h, jac;
   for (int it = 0; it <= o.max_iterations; ++it) {
     const Norms nm = Measure(*sys, ev, pressure);
@@ -696,6 +699,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     std::vector<int> weak;
     Evaluation eh_frozen;
     Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, ls, &eh_frozen, reuse ? nullptr : &h, &weak);
+    if (collective_shift > 0)
+      for (int i = 0; i < reference.NumDisks(); ++i) RaiseShift(*sys, i, collective_shift, &shift);
     const int shifted = shift.disks;
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
@@ -797,6 +802,19 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                    lsr.evaluations);
     res.iterations = it + 1;
     prev_residual = nm.max;
+    if (lsr.step > 0 && lsr.step < o.collective_shift_step) {
+      // The direction is far longer than the residual lets the iterate move (a Newton step
+      // takes about 1 of it, a frozen one 0.05–1), along a mode that H + Λ holds nearly free
+      // but the exact residual does not: e.g. every contact of a lattice's family sliding,
+      // their common slip against the disks' spins, a collective mode that the per-disk
+      // shift does not see. Every disk is shifted, tenfold while it lasts, and H
+      // refactored: a trust region on the step.
+      collective_shift = collective_shift > 0 ? 10 * collective_shift : o.shift_floor;
+      ls.force_refactor = true;
+      if (o.verbosity >= 2) std::fprintf(stderr, "      step %.3g: every disk shifted by %.3g K_N\n", lsr.step, collective_shift);
+    } else if (collective_shift > 0 && lsr.step >= 0.1) {
+      collective_shift = collective_shift >= 10 * o.shift_floor ? 0.1 * collective_shift : 0;
+    }
     if (lsr.step == 0) {
       res.status = StepSummary::Status::kNoConvergence;
       res.message = "line search found no descent at residual " + FormatNumber(nm.max);
