@@ -271,6 +271,10 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   EXPECT_THROW(o.Validate(), InputError);
   o.collective_shift_step = NAN;
   EXPECT_THROW(o.Validate(), InputError);
+  o.collective_shift_step = -1e-4;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.collective_shift_step = 0;  // off
+  EXPECT_NO_THROW(o.Validate());
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);

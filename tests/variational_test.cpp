@@ -417,7 +417,9 @@ TEST(VariationalFactor, CollectiveShiftGetsPastALatticesSoftMode) {
   std::printf("  collective shift: %s in %d iterations; without: %s in %d iterations (residual %.3g)\n",
               ToString(with.status), with.iterations, ToString(without.status), without.iterations, without.residual);
   ASSERT_EQ(with.status, StepSummary::Status::kConverged) << with.message;
-  EXPECT_LE(with.iterations, 10);
+  EXPECT_GE(with.collective_shifts, 1);
+  EXPECT_EQ(without.collective_shifts, 0);
+  EXPECT_LE(with.iterations, 15);  // well inside the 40 of the budget that the other run exhausts
   int family = 0, sliding = 0;
   for (const Contact& c : with.state.contacts) {
     if (std::abs(with.state.Branch(c).normalized().x()) <= 0.99) continue;

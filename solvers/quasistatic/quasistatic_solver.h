@@ -120,9 +120,10 @@ struct QuasistaticOptions {
   // than one GMRES iteration for the first Newton system; false: that factor is kept under
   // the rules above (docs/performance.md, ninth session).
   bool refactor_second_iteration = true;
-  // A line search that takes less than this of its direction shifts every disk by
-  // shift_floor (tenfold while it lasts, a tenth back after each step of at least 0.1) and
-  // refactors: a trust region against a collective soft mode of H + Λ; 0: off.
+  // A line search that takes less than this of its direction, and moves the disks by less
+  // than this times the frozen-threshold direction, shifts every disk by shift_floor
+  // (tenfold each time it repeats, up to 10⁶·shift_floor; a tenth back after each step of at
+  // least 0.1) and refactors: a trust region against a collective soft mode of H + Λ; 0: off.
   double collective_shift_step = 1e-4;
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the

@@ -132,6 +132,19 @@ SparseMatrix AddShift(SparseMatrix m, const Shift& shift) {
   return m;
 }
 
+// The collective shift of SolveSubstepVariational (a trust region, collective_shift_step):
+// level k ≥ 0 shifts every disk by shift_floor·10^k (units of K_N); k < 0: none. A raise
+// refactors; a step of at least 0.1 lowers it by one level in J at once, and in the factor
+// from its next refactorization (the factor only preconditions: refactoring at each decay
+// brought the soft mode back at every other iteration on the sheared lattice, and keeping
+// the level for the rest of the sub-step made the Newton steps crawl at 1.8).
+constexpr int kMaxCollectiveLevel = 6;  // as far as the all-disk ladder of a failed pivot
+void AddCollectiveShift(const ResidualSystem& sys, int level, double floor, Shift* shift) {
+  if (level < 0) return;
+  const double value = floor * std::pow(10.0, level);
+  for (int i = 0; i < sys.reference().NumDisks(); ++i) RaiseShift(sys, i, value, shift);
+}
+
 // The contacts of each disk (indices in sys.contacts()).
 std::vector<std::vector<int>> ContactsOfDisks(const ResidualSystem& sys) {
   std::vector<std::vector<int>> out(sys.reference().NumDisks());
@@ -361,10 +374,12 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_
 // previous sub-step's) serves the sub-step's first iteration, whose loose solve from the
 // predicted start it preconditions well enough; from the second iteration on
 // (refactor_second_iteration) the factor is of this sub-step's own system, computed where
-// the first Newton step put the sliding set — unless the inherited one solved the first
-// Newton system in one GMRES iteration (`first_krylov`: it is the tangent there, as in an
-// elastic sub-step; a factor computed where a whole contact family of a lattice slides
-// has a collective soft mode instead). Otherwise GMRES refactors when it fails or needs
+// the first Newton step put the sliding set — unless the inherited one preconditioned the
+// first Newton system to its forcing term (η = 0.1 there) in one GMRES iteration
+// (`first_krylov`: it is close to the tangent, as in an elastic sub-step; a factor computed
+// where a whole contact family of a lattice slides has a collective soft mode instead). The
+// rule counts iterations: after a rebuild at the first one, or without Newton directions
+// (variational_newton false), it does not apply. Otherwise GMRES refactors when it fails or needs
 // more than refactor_krylov_iterations.
 bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std::uint64_t system_id,
                     const std::vector<signed char>& elements, int it, int first_krylov, const QuasistaticOptions& o) {
@@ -540,8 +555,9 @@ double NewtonOnMerit(const ResidualSystem& sys, const ResidualOptions& exact, do
 void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, const Eigen::VectorXd& x,
                         const ResidualOptions& exact, const ResidualOptions& frozen, const std::vector<double>& s,
                         const Evaluation& ev, const Eigen::VectorXd& rhs, const std::vector<signed char>& elements,
-                        const QuasistaticOptions& o, VariationalSolvers& ls, std::vector<char>* mask, Evaluation* eh,
-                        SparseMatrix* h, Shift* shift, FactorInfo* fi, Eigen::VectorXd* d) {
+                        const QuasistaticOptions& o, int collective_level, VariationalSolvers& ls,
+                        std::vector<char>* mask, Evaluation* eh, SparseMatrix* h, Shift* shift, FactorInfo* fi,
+                        Eigen::VectorXd* d) {
   ResidualOptions fz = exact;
   fz.thresholds = &s;
   for (int pass = 0; pass < 3; ++pass) {
@@ -552,7 +568,9 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
     if (flipped == 0) break;
     std::vector<int> ignored;
     *shift = FrozenHessian(sys, x, frozen, ev.residual, o, ls, eh, h, &ignored);
+    AddCollectiveShift(sys, collective_level, o.shift_floor, shift);
     *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
+    ls.factor_collective = collective_level >= 0;
     ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
     Eigen::MatrixXd out;
     if (!fi->ok() || !ls.cholesky.Solve(rhs, &out)) break;
@@ -645,9 +663,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
   int first_krylov = 0;  // GMRES iterations of the first Newton system (FactorReusable)
-  // A shift of every disk (units of K_N, as shift_floor) after a line search that could
-  // take almost nothing of its direction (collective_shift_step): a collective soft mode.
-  double collective_shift = 0;
+  // A shift of every disk after a line search that could take almost nothing of its
+  // direction (collective_shift_step: a collective soft mode); its level (AddCollectiveShift).
+  int collective_level = -1;
+  // A factor with a collective shift is not inherited: its shift is not this sub-step's.
+  if (ls.factor_collective) ls.force_refactor = true;
   SparseMatrix h, jac;
   for (int it = 0; it <= o.max_iterations; ++it) {
     const Norms nm = Measure(*sys, ev, pressure);
@@ -699,12 +719,14 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     std::vector<int> weak;
     Evaluation eh_frozen;
     Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, ls, &eh_frozen, reuse ? nullptr : &h, &weak);
-    if (collective_shift > 0)
-      for (int i = 0; i < reference.NumDisks(); ++i) RaiseShift(*sys, i, collective_shift, &shift);
+    AddCollectiveShift(*sys, collective_level, o.shift_floor, &shift);
     const int shifted = shift.disks;
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
-    if (!reuse) fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
+    if (!reuse) {
+      fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
+      ls.factor_collective = collective_level >= 0;
+    }
     if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
@@ -731,6 +753,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
           sys->Evaluate(x, frozen, &eh_frozen, &h);
         }
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
+        ls.factor_collective = collective_level >= 0;
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         krylov = solve(jac, &d, &gmres_ok);
       }
@@ -775,7 +798,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // line search on Π_s (below): a descent step of the convex problem.
     const bool stalled = !newton && Stalled(res.history);
     if (stalled) {
-      StiffenFrozenKinks(*sys, system_id, x, exact, frozen, s, ev, rhs, elements, o, ls, &mask, &eh, &h, &shift, &fi, &d);
+      StiffenFrozenKinks(*sys, system_id, x, exact, frozen, s, ev, rhs, elements, o, collective_level, ls, &mask, &eh,
+                         &h, &shift, &fi, &d);
       if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     }
     ++res.linear_solves;
@@ -802,18 +826,23 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                    lsr.evaluations);
     res.iterations = it + 1;
     prev_residual = nm.max;
-    if (lsr.step > 0 && lsr.step < o.collective_shift_step) {
+    const double moved = lsr.step * d.head(nd).cwiseAbs().maxCoeff();
+    if (lsr.step > 0 && lsr.step < o.collective_shift_step && moved < o.collective_shift_step * frozen_length &&
+        collective_level < kMaxCollectiveLevel) {
       // The direction is far longer than the residual lets the iterate move (a Newton step
       // takes about 1 of it, a frozen one 0.05–1), along a mode that H + Λ holds nearly free
       // but the exact residual does not: e.g. every contact of a lattice's family sliding,
       // their common slip against the disks' spins, a collective mode that the per-disk
-      // shift does not see. Every disk is shifted, tenfold while it lasts, and H
+      // shift does not see. Every disk is shifted, tenfold each time this repeats, and H
       // refactored: a trust region on the step.
-      collective_shift = collective_shift > 0 ? 10 * collective_shift : o.shift_floor;
+      ++collective_level;
+      ++res.collective_shifts;
       ls.force_refactor = true;
-      if (o.verbosity >= 2) std::fprintf(stderr, "      step %.3g: every disk shifted by %.3g K_N\n", lsr.step, collective_shift);
-    } else if (collective_shift > 0 && lsr.step >= 0.1) {
-      collective_shift = collective_shift >= 10 * o.shift_floor ? 0.1 * collective_shift : 0;
+      if (o.verbosity >= 2)
+        std::fprintf(stderr, "      step %.3g: every disk shifted by %.3g K_N\n", lsr.step,
+                     o.shift_floor * std::pow(10.0, collective_level));
+    } else if (collective_level >= 0 && lsr.step >= 0.1) {
+      --collective_level;  // in J at once; in the factor from its next refactorization
     }
     if (lsr.step == 0) {
       res.status = StepSummary::Status::kNoConvergence;

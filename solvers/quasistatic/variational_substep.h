@@ -51,6 +51,7 @@ struct VariationalSolvers {
   std::uint64_t factor_system = 0;
   std::vector<signed char> factor_elements;
   bool force_refactor = false;
+  bool factor_collective = false;  // the factor has a collective shift (SolveSubstepVariational)
   int factorizations = 0;
   int krylov_iterations = 0;
   // CPU seconds of this thread by phase (profiling; docs/performance.md).
