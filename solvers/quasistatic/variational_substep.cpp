@@ -68,6 +68,7 @@ std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, 
 struct Shift {
   std::vector<Eigen::Triplet<double>> entries;  // (dof, dof, value), symmetric
   int disks = 0;
+  bool collective = false;  // with the collective shift of every disk (AddCollectiveShift)
 };
 Shift DiskShifts(const ResidualSystem& sys, const std::vector<Eigen::Matrix3d>& blocks, const Eigen::VectorXd& r,
                  double floor, double weak_floor, double force, std::vector<int>* weak) {
@@ -141,6 +142,7 @@ SparseMatrix AddShift(SparseMatrix m, const Shift& shift) {
 constexpr int kMaxCollectiveLevel = 6;  // as far as the all-disk ladder of a failed pivot
 void AddCollectiveShift(const ResidualSystem& sys, int level, double floor, Shift* shift) {
   if (level < 0) return;
+  shift->collective = true;
   const double value = floor * std::pow(10.0, level);
   for (int i = 0; i < sys.reference().NumDisks(); ++i) RaiseShift(sys, i, value, shift);
 }
@@ -364,6 +366,7 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_
   ls.factor_stress = sys.load().stress_controlled;
   ls.factor_system = system_id;
   ls.factor_elements = elements;
+  ls.factor_collective = shift->collective;
   ls.force_refactor = false;
   return fi;
 }
@@ -408,8 +411,8 @@ Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::Vecto
 // h is given (only when it is to be factored), the evaluation into *eh; and the shift Λ the
 // blocks give (DiskShifts; the weak disks into *weak).
 Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& frozen,
-                    const Eigen::VectorXd& residual, const QuasistaticOptions& o, VariationalSolvers& ls,
-                    Evaluation* eh, SparseMatrix* h, std::vector<int>* weak) {
+                    const Eigen::VectorXd& residual, const QuasistaticOptions& o, int collective_level,
+                    VariationalSolvers& ls, Evaluation* eh, SparseMatrix* h, std::vector<int>* weak) {
   std::vector<Eigen::Matrix3d> blocks;
   {
     CpuTimer timer(&ls.cpu_assemble);
@@ -417,8 +420,10 @@ Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const R
     with_blocks.disk_blocks = &blocks;
     sys.Evaluate(x, with_blocks, eh, h);
   }
-  return DiskShifts(sys, blocks, residual, o.shift_floor, o.relax_floor, 10 * o.tol * sys.reference().params.pressure,
-                    weak);
+  Shift shift = DiskShifts(sys, blocks, residual, o.shift_floor, o.relax_floor,
+                           10 * o.tol * sys.reference().params.pressure, weak);
+  AddCollectiveShift(sys, collective_level, o.shift_floor, &shift);
+  return shift;
 }
 
 // The result of a sub-step whose shifted Hessian could not be factored: `unstable` (not
@@ -452,6 +457,29 @@ void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, con
   if (o.verbosity >= 2)
     std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
                  local_iterations, Measure(sys, *ev, sys.reference().params.pressure).max);
+}
+
+// The trust region of collective_shift_step after a line search that took `step` of its
+// direction and moved the disks by `moved` (max norm), against the frozen-threshold
+// direction's `frozen_length`. A direction far longer than the residual lets the iterate
+// move (a Newton step takes about 1 of it, a frozen one 0.05–1) runs along a mode that H + Λ
+// holds nearly free but the exact residual does not: e.g. every contact of a lattice's
+// family sliding, their common slip against the disks' spins, a collective mode that the
+// per-disk shift does not see. Every disk is then shifted, tenfold each time this repeats,
+// and H refactored; a step of at least 0.1 lowers the level.
+void UpdateCollectiveShift(double step, double moved, double frozen_length, const QuasistaticOptions& o, int* level,
+                           SubstepResult* res, VariationalSolvers& ls) {
+  if (step > 0 && step < o.collective_shift_step && moved < o.collective_shift_step * frozen_length &&
+      *level < kMaxCollectiveLevel) {
+    ++*level;
+    ++res->collective_shifts;
+    ls.force_refactor = true;
+    if (o.verbosity >= 2)
+      std::fprintf(stderr, "      step %.3g: every disk shifted by %.3g K_N\n", step,
+                   o.shift_floor * std::pow(10.0, *level));
+  } else if (*level >= 0 && step >= 0.1) {
+    --*level;  // in J at once; in the factor from its next refactorization
+  }
 }
 
 // Trace (verbosity 3): the contacts of disk i at an evaluation, with their kink mask.
@@ -567,10 +595,8 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
     if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
     if (flipped == 0) break;
     std::vector<int> ignored;
-    *shift = FrozenHessian(sys, x, frozen, ev.residual, o, ls, eh, h, &ignored);
-    AddCollectiveShift(sys, collective_level, o.shift_floor, shift);
+    *shift = FrozenHessian(sys, x, frozen, ev.residual, o, collective_level, ls, eh, h, &ignored);
     *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
-    ls.factor_collective = collective_level >= 0;
     ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
     Eigen::MatrixXd out;
     if (!fi->ok() || !ls.cholesky.Solve(rhs, &out)) break;
@@ -718,15 +744,12 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
     std::vector<int> weak;
     Evaluation eh_frozen;
-    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, ls, &eh_frozen, reuse ? nullptr : &h, &weak);
-    AddCollectiveShift(*sys, collective_level, o.shift_floor, &shift);
+    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, collective_level, ls, &eh_frozen,
+                                reuse ? nullptr : &h, &weak);
     const int shifted = shift.disks;
     FactorInfo fi;
     fi.status = FactorStatus::kOk;
-    if (!reuse) {
-      fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
-      ls.factor_collective = collective_level >= 0;
-    }
+    if (!reuse) fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
     if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
@@ -753,7 +776,6 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
           sys->Evaluate(x, frozen, &eh_frozen, &h);
         }
         fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
-        ls.factor_collective = collective_level >= 0;
         if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
         krylov = solve(jac, &d, &gmres_ok);
       }
@@ -826,24 +848,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
                    lsr.evaluations);
     res.iterations = it + 1;
     prev_residual = nm.max;
-    const double moved = lsr.step * d.head(nd).cwiseAbs().maxCoeff();
-    if (lsr.step > 0 && lsr.step < o.collective_shift_step && moved < o.collective_shift_step * frozen_length &&
-        collective_level < kMaxCollectiveLevel) {
-      // The direction is far longer than the residual lets the iterate move (a Newton step
-      // takes about 1 of it, a frozen one 0.05–1), along a mode that H + Λ holds nearly free
-      // but the exact residual does not: e.g. every contact of a lattice's family sliding,
-      // their common slip against the disks' spins, a collective mode that the per-disk
-      // shift does not see. Every disk is shifted, tenfold each time this repeats, and H
-      // refactored: a trust region on the step.
-      ++collective_level;
-      ++res.collective_shifts;
-      ls.force_refactor = true;
-      if (o.verbosity >= 2)
-        std::fprintf(stderr, "      step %.3g: every disk shifted by %.3g K_N\n", lsr.step,
-                     o.shift_floor * std::pow(10.0, collective_level));
-    } else if (collective_level >= 0 && lsr.step >= 0.1) {
-      --collective_level;  // in J at once; in the factor from its next refactorization
-    }
+    UpdateCollectiveShift(lsr.step, lsr.step * d.head(nd).cwiseAbs().maxCoeff(), frozen_length, o, &collective_level,
+                          &res, ls);
     if (lsr.step == 0) {
       res.status = StepSummary::Status::kNoConvergence;
       res.message = "line search found no descent at residual " + FormatNumber(nm.max);
