@@ -19,6 +19,7 @@
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contacts.h"
+#include "src/model/error.h"
 #include "src/model/observables.h"
 #include "src/protocols/assembly.h"
 #include "src/protocols/biaxial.h"
@@ -183,6 +184,46 @@ TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
   // Amplitudes up to 0.2 P: the explicit answer depends on its loading rate (ramp 2000 steps
   // per 0.02 P); measured up to 3.0 % (dem_iso, out-of-plane).
   EXPECT_LT(worst, 0.05);
+}
+
+// A stalled iteration is typically two or three weak disks whose global Newton steps overshoot
+// into each other's kinks in turn (docs/performance.md, tenth session): the disks that carry
+// the residual are then relaxed by local Gauss–Seidel sweeps (stall_relax_sweeps). On the
+// minimized packing's α = 120° path to 0.2 P, a sub-step stalls: without the relaxation it
+// exhausts its 40 iterations and is halved; with it, it converges. Both end at the same
+// response up to friction's path dependence.
+TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
+  const State st = Packing("minimized_iso");
+  const double a = 120 * M_PI / 180;
+  const Vec3 dir(std::cos(a), std::sin(a), 0);
+  const std::vector<double> amplitudes = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+  auto run = [&](int sweeps) {
+    QuasistaticOptions o;
+    o.stall_relax_sweeps = sweeps;
+    const PathResult p = FollowStressPath(st, dir, 0.02, amplitudes, o);
+    std::printf("  stall_relax_sweeps %d: %s; %d relaxations kept, %d Newton iterations, %d sub-steps rejected\n",
+                sweeps, ToString(p.summary.status), p.summary.n_stall_relaxations, p.summary.iterations,
+                p.summary.n_rejected_substeps);
+    return p;
+  };
+  ASSERT_GT(QuasistaticOptions{}.stall_relax_sweeps, 0);
+  const PathResult with = run(QuasistaticOptions{}.stall_relax_sweeps), without = run(0);
+  ASSERT_TRUE(with.ok()) << with.summary.FullReport();
+  ASSERT_TRUE(without.ok()) << without.summary.FullReport();
+  EXPECT_GE(with.summary.n_stall_relaxations, 1);
+  EXPECT_EQ(without.summary.n_stall_relaxations, 0);
+  EXPECT_GE(without.summary.n_rejected_substeps, 1);
+  EXPECT_EQ(with.summary.n_rejected_substeps, 0);
+  EXPECT_LT(with.summary.iterations, without.summary.iterations);
+  ASSERT_EQ(with.records.size(), without.records.size());
+  double worst = 0;
+  for (size_t k = 0; k < with.records.size(); ++k)
+    worst = std::max(worst, (with.records[k].deps - without.records[k].deps).norm() / without.records[k].deps.norm());
+  std::printf("  max |deps_with - deps_without| / |deps| = %.3e\n", worst);
+  EXPECT_LT(worst, 1e-3);
+  QuasistaticOptions bad;
+  bad.stall_relax_sweeps = -1;
+  EXPECT_THROW(bad.Validate(), InputError);
 }
 
 std::vector<CorpusCase> Cases() {

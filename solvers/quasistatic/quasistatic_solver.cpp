@@ -197,11 +197,11 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
       ++s.n_substeps;
       s.n_rattlers_removed += done.removed;
       s.n_rattlers_rejoined += done.rejoined;
-      s.n_mechanism_disks += done.mechanism_disks;
       MergeSlips(r.slips, done.slips);
     };
     quasistatic::SubstepResult sub = quasistatic::SolveSubstepVariational(cur, rattler, load, inner, variational, guess);
     s.iterations += sub.iterations;
+    s.n_stall_relaxations += sub.stall_relaxations;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
     const int n_contacts = std::max<int>(1, static_cast<int>(cur.contacts.size()));
@@ -242,7 +242,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
         min_dt /= o.restart_substeps;  // as many halvings below the new length
         last_valid = false;
         r.slips.clear();
-        s.n_substeps = s.n_rattlers_removed = s.n_rattlers_rejoined = s.n_mechanism_disks = 0;
+        s.n_substeps = s.n_rattlers_removed = s.n_rattlers_rejoined = 0;
         continue;
       }
       if (exhausted) {
@@ -374,7 +374,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.n_rejected_substeps += s.n_rejected_substeps;
     total.n_rattlers_removed += s.n_rattlers_removed;
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
-    total.n_mechanism_disks += s.n_mechanism_disks;
+    total.n_stall_relaxations += s.n_stall_relaxations;
     if (!s.ok()) {
       total.status = s.status;
       total.message = "amplitude " + FormatNumber(amp) + ": " + s.message;

@@ -58,6 +58,7 @@ void QuasistaticOptions::Validate() const {
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
   Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
+  Require(stall_relax_sweeps >= 0, Field("stall_relax_sweeps", stall_relax_sweeps, "must be >= 0"));
   Require(std::isfinite(collective_shift_step) && collective_shift_step >= 0 && collective_shift_step < 1,
           Field("collective_shift_step", collective_shift_step, "must be in [0, 1)"));
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));
@@ -109,8 +110,8 @@ std::string StepSummary::FullReport() const {
   os << "  sub-steps: " << n_substeps << " accepted, " << n_rejected_substeps << " rejected\n";
   os << "  contacts: " << n_sliding << " sliding at the end, " << n_slid << " slid, " << n_opened << " opened, "
      << n_created << " created\n";
-  os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined; "
-     << n_mechanism_disks << " mechanism disks regularised\n";
+  os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined\n";
+  os << "  stalled iterations relaxed: " << n_stall_relaxations << "\n";
   os << "  residuals: max|F| " << residuals.max_force << ", max|M| " << residuals.max_moment << ", stress error "
      << residuals.max_stress_error << "\n";
   os << "  residual history:";

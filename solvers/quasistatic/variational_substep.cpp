@@ -261,10 +261,12 @@ int StiffenCrossedKinks(const Evaluation& at_x, const Evaluation& at_step, std::
   return flipped;
 }
 
-// The iteration stalls: its max residual no better than 0.9 of its value 4 iterations back.
-bool Stalled(const std::vector<double>& history) {
+// The iteration stalls: its max residual no better than 0.9 of its value 4 iterations back,
+// counting from entry `from` of the history (the last rebuild: a rebuilt system's residual,
+// with its formed contacts at rest, starts where the old one converged).
+bool Stalled(const std::vector<double>& history, size_t from = 0) {
   const size_t n = history.size();
-  return n >= 5 && history[n - 1] > 0.9 * history[n - 5];
+  return n >= from + 5 && history[n - 1] > 0.9 * history[n - 5];
 }
 
 struct LineSearchResult {
@@ -457,6 +459,64 @@ void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, con
   if (o.verbosity >= 2)
     std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
                  local_iterations, Measure(sys, *ev, sys.reference().params.pressure).max);
+}
+
+// The disks whose force or moment residual exceeds `force` (at most max_disks, largest first).
+constexpr int kMaxClusterDisks = 16;
+std::vector<int> ResidualCluster(const ResidualSystem& sys, const Evaluation& ev, double force, int max_disks) {
+  std::vector<std::pair<double, int>> big;
+  for (int i = 0; i < sys.reference().NumDisks(); ++i) {
+    if (sys.rattler()[i]) continue;
+    const DiskRows d = RowsOf(sys, ev.residual, i);
+    const double di = std::max(d.force.norm(), std::abs(d.moment));
+    if (di > force) big.emplace_back(-di, i);
+  }
+  std::sort(big.begin(), big.end());
+  std::vector<int> out;
+  for (size_t k = 0; k < big.size() && static_cast<int>(k) < max_disks; ++k) out.push_back(big[k].second);
+  return out;
+}
+
+// The relaxation of a stalled iteration (stall_relax_sweeps): Gauss–Seidel over the disks
+// that carry its residual — ResidualCluster above a tenth of the max residual (and above
+// 0.3·tol), re-selected each sweep — each disk relaxed on its share of the potential with
+// its neighbours and the cell held and the thresholds of the sweep's start (RelaxDisk), the
+// thresholds updated between sweeps (the successive approximations, local). A stall of the
+// global iteration is typically two or three weak disks (forces ~10⁻³ of the mean, their
+// contacts near their kinks) whose global Newton steps overshoot into each other's kinks in
+// turn; the local problem is small and its exact line searches pass the kinks. Kept (x and
+// *ev updated) if it at least halves the max residual and no disk moved more than
+// max_displacement (a disk that rolls away is a new configuration for the global iteration
+// to find, not a relaxation); returns whether it was kept.
+bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact, const QuasistaticOptions& o,
+                         double max_residual, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
+  const double pressure = sys.reference().params.pressure;
+  const std::vector<std::vector<int>> of_disk = ContactsOfDisks(sys);
+  CpuTimer timer(&ls.cpu_relax);
+  Eigen::VectorXd y = x;
+  Evaluation ey = *ev;
+  int sweeps = 0, local = 0;
+  for (; sweeps < o.stall_relax_sweeps; ++sweeps) {
+    const std::vector<int> cluster =
+        ResidualCluster(sys, ey, std::max(0.1 * max_residual, 0.3 * o.tol) * pressure, kMaxClusterDisks);
+    if (cluster.empty()) break;
+    const std::vector<double> s = exact.thresholds ? *exact.thresholds : FrictionThresholds(ey, sys.reference().params.mu);
+    ResidualOptions fz = exact;
+    fz.thresholds = &s;
+    fz.symmetric = true;
+    for (int i : cluster) local += RelaxDisk(sys, i, of_disk[i], fz, o.kink_margin, o.max_displacement, y);
+    sys.Evaluate(y, exact, &ey, nullptr);
+  }
+  const double after = Measure(sys, ey, pressure).max;
+  const double moved = (y - x).head(sys.num_disk_dofs()).cwiseAbs().maxCoeff();
+  const bool kept = after <= 0.5 * max_residual && moved <= o.max_displacement;
+  if (o.verbosity >= 2)
+    std::fprintf(stderr, "      stalled: %d cluster sweeps (%d local iterations), residual %.3e -> %.3e, moved %.3e: %s\n",
+                 sweeps, local, max_residual, after, moved, kept ? "kept" : "discarded");
+  if (!kept) return false;
+  x = std::move(y);
+  *ev = std::move(ey);
+  return true;
 }
 
 // The trust region of collective_shift_step after a line search that took `step` of its
@@ -676,6 +736,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     x = y;
     sys->Evaluate(x, exact, &ev, nullptr);
   }
+  size_t history_from = 0;
   auto rebuild = [&](const std::vector<int>& join) {
     for (int i : join) builder.rattler()[i] = false;
     auto next = builder.Build();
@@ -683,11 +744,13 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     sys = std::move(next);
     system_id = ++ls.systems_built;
     sys->Evaluate(x, exact, &ev, nullptr);
+    history_from = res.history.size();
   };
   int structural_changes = 0;
   std::optional<State> separated;  // the converged iterate's state, rattlers separated
   bool converged = false;
   double prev_residual = 0, prev_eta = 0.1;
+  int last_cluster = -4;  // the iteration of the last stall relaxation
   int first_krylov = 0;  // GMRES iterations of the first Newton system (FactorReusable)
   // A shift of every disk after a line search that could take almost nothing of its
   // direction (collective_shift_step: a collective soft mode); its level (AddCollectiveShift).
@@ -711,6 +774,15 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       break;
     }
     if (it == o.max_iterations) break;
+    // A stalled iteration first relaxes the disks that carry its residual (stall_relax_sweeps).
+    if (o.stall_relax_sweeps > 0 && Stalled(res.history, history_from) && it >= last_cluster + 4) {
+      last_cluster = it;
+      if (RelaxStalledCluster(*sys, exact, o, nm.max, x, &ev, ls)) {
+        ++res.stall_relaxations;
+        res.iterations = it + 1;
+        continue;
+      }
+    }
 
     // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
     const std::vector<double> s = o.frozen_thresholds ? fixed_thresholds : FrictionThresholds(ev, mu);
@@ -780,7 +852,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
         krylov = solve(jac, &d, &gmres_ok);
       }
       if (!gmres_ok || krylov > o.refactor_krylov_iterations) ls.force_refactor = true;
-      if (gmres_ok && Stalled(res.history))
+      if (gmres_ok && Stalled(res.history, history_from))
         StiffenNewtonKinks(*sys, x, exact, tangent, ev, shift, solve, o.verbosity, &exact_mask, &eh, &jac, &d, &krylov);
     }
     // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
@@ -818,7 +890,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     if (!newton) d = d_frozen;
     // A stalled frozen iteration (a two-cycle of frozen steps) gets consistent kinks and a
     // line search on Π_s (below): a descent step of the convex problem.
-    const bool stalled = !newton && Stalled(res.history);
+    const bool stalled = !newton && Stalled(res.history, history_from);
     if (stalled) {
       StiffenFrozenKinks(*sys, system_id, x, exact, frozen, s, ev, rhs, elements, o, collective_level, ls, &mask, &eh,
                          &h, &shift, &fi, &d);
