@@ -485,9 +485,11 @@ std::vector<int> ResidualCluster(const ResidualSystem& sys, const Evaluation& ev
 // global iteration is typically two or three weak disks (forces ~10⁻³ of the mean, their
 // contacts near their kinks) whose global Newton steps overshoot into each other's kinks in
 // turn; the local problem is small and its exact line searches pass the kinks. Kept (x and
-// *ev updated) if it at least halves the max residual and no disk moved more than
-// max_displacement (a disk that rolls away is a new configuration for the global iteration
-// to find, not a relaxation); returns whether it was kept.
+// *ev updated) if it at least halves the max residual and no disk moved or turned (radians)
+// more than max_displacement: the local problem holds the neighbours, so a disk that it
+// carries further has left its cage through disks it does not see (on the 1.8 stop,
+// translations of up to 8 d and rotations of up to 20 rad were proposed); returns whether
+// it was kept.
 bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact, const QuasistaticOptions& o,
                          double max_residual, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
   const double pressure = sys.reference().params.pressure;
@@ -508,11 +510,15 @@ bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact
     sys.Evaluate(y, exact, &ey, nullptr);
   }
   const double after = Measure(sys, ey, pressure).max;
-  const double moved = (y - x).head(sys.num_disk_dofs()).cwiseAbs().maxCoeff();
-  const bool kept = after <= 0.5 * max_residual && moved <= o.max_displacement;
+  double moved = 0, turned = 0;  // the largest translation (d) and rotation (rad)
+  for (int i = 0; i < sys.reference().NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (const int q = sys.DiskDof(i, c); q >= 0) (c == 2 ? turned : moved) = std::max(c == 2 ? turned : moved, std::abs(y[q] - x[q]));
+  // As the global line search bounds a step (every dof, rotations in radians).
+  const bool kept = after <= 0.5 * max_residual && std::max(moved, turned) <= o.max_displacement;
   if (o.verbosity >= 2)
-    std::fprintf(stderr, "      stalled: %d cluster sweeps (%d local iterations), residual %.3e -> %.3e, moved %.3e: %s\n",
-                 sweeps, local, max_residual, after, moved, kept ? "kept" : "discarded");
+    std::fprintf(stderr, "      stalled: %d cluster sweeps (%d local iterations), residual %.3e -> %.3e, moved %.3e, turned %.3e: %s\n",
+                 sweeps, local, max_residual, after, moved, turned, kept ? "kept" : "discarded");
   if (!kept) return false;
   x = std::move(y);
   *ev = std::move(ey);
