@@ -187,8 +187,9 @@ TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
 }
 
 // A stalled iteration is typically two or three weak disks whose global Newton steps overshoot
-// into each other's kinks in turn (docs/performance.md, tenth session): the disks that carry
-// the residual are then relaxed by local Gauss–Seidel sweeps (stall_relax_sweeps). On the
+// into each other's kinks in turn (docs/performance.md, tenth session): when the residual has
+// not halved in 4 iterations (stall_relax_ratio) the disks that carry it are relaxed by
+// local Gauss–Seidel sweeps (stall_relax_sweeps). On the
 // minimized packing's α = 120° path to 0.2 P, a sub-step stalls: without the relaxation it
 // exhausts its 40 iterations and is halved; with it, it converges. Both end at the same
 // response up to friction's path dependence.
@@ -221,6 +222,11 @@ TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
     worst = std::max(worst, (with.records[k].deps - without.records[k].deps).norm() / without.records[k].deps.norm());
   std::printf("  max |deps_with - deps_without| / |deps| = %.3e\n", worst);
   EXPECT_LT(worst, 1e-3);
+  for (const double ratio : {0.0, -0.5, 1.5, std::nan("")}) {
+    QuasistaticOptions bad;
+    bad.stall_relax_ratio = ratio;
+    EXPECT_THROW(bad.Validate(), InputError) << ratio;
+  }
   QuasistaticOptions bad;
   bad.stall_relax_sweeps = -1;
   EXPECT_THROW(bad.Validate(), InputError);

@@ -125,13 +125,14 @@ struct QuasistaticOptions {
   // (tenfold each time it repeats, up to 10⁶·shift_floor; a tenth back after each step of at
   // least 0.1) and refactors: a trust region against a collective soft mode of H + Λ; 0: off.
   double collective_shift_step = 1e-4;
-  // A stalled iteration (its max residual no better than 0.9 of its value 4 iterations
+  // A slow iteration (its max residual above stall_relax_ratio of its value 4 iterations
   // back, counted from the last rebuild of the contact set) first relaxes the disks that
   // carry the residual (those above a tenth of its max, at most 16) by Gauss–Seidel sweeps
   // on their own motion, neighbours and cell held, the thresholds updated between sweeps:
-  // at most this many sweeps, kept if it halves the max residual and moves no disk more than
-  // max_displacement (≥ 0; 0: off).
+  // at most stall_relax_sweeps sweeps (≥ 0; 0: off), kept if it halves the max residual and
+  // moves or turns no disk more than max_displacement. At most once in 4 iterations.
   int stall_relax_sweeps = 30;
+  double stall_relax_ratio = 0.5;  // in (0, 1]
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
   // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.

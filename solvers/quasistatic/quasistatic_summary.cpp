@@ -59,6 +59,8 @@ void QuasistaticOptions::Validate() const {
   Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
   Require(stall_relax_sweeps >= 0, Field("stall_relax_sweeps", stall_relax_sweeps, "must be >= 0"));
+  Require(std::isfinite(stall_relax_ratio) && stall_relax_ratio > 0 && stall_relax_ratio <= 1,
+          Field("stall_relax_ratio", stall_relax_ratio, "must be in (0, 1]"));
   Require(std::isfinite(collective_shift_step) && collective_shift_step >= 0 && collective_shift_step < 1,
           Field("collective_shift_step", collective_shift_step, "must be in [0, 1)"));
   Require(std::isfinite(max_strain) && max_strain > 0, Field("max_strain", max_strain, "must be > 0"));

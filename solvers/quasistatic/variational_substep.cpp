@@ -261,12 +261,12 @@ int StiffenCrossedKinks(const Evaluation& at_x, const Evaluation& at_step, std::
   return flipped;
 }
 
-// The iteration stalls: its max residual no better than 0.9 of its value 4 iterations back,
-// counting from entry `from` of the history (the last rebuild: a rebuilt system's residual,
-// with its formed contacts at rest, starts where the old one converged).
-bool Stalled(const std::vector<double>& history, size_t from = 0) {
+// The iteration stalls: its max residual no better than `ratio` (0.9) of its value 4
+// iterations back, counting from entry `from` of the history (the last rebuild: a rebuilt
+// system's residual, with its formed contacts at rest, starts where the old one converged).
+bool Stalled(const std::vector<double>& history, size_t from, double ratio = 0.9) {
   const size_t n = history.size();
-  return n >= from + 5 && history[n - 1] > 0.9 * history[n - 5];
+  return n >= from + 5 && history[n - 1] > ratio * history[n - 5];
 }
 
 struct LineSearchResult {
@@ -780,8 +780,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       break;
     }
     if (it == o.max_iterations) break;
-    // A stalled iteration first relaxes the disks that carry its residual (stall_relax_sweeps).
-    if (o.stall_relax_sweeps > 0 && Stalled(res.history, history_from) && it >= last_cluster + 4) {
+    // A slow iteration first relaxes the disks that carry its residual (stall_relax_sweeps).
+    if (o.stall_relax_sweeps > 0 && Stalled(res.history, history_from, o.stall_relax_ratio) && it >= last_cluster + 4) {
       last_cluster = it;
       if (RelaxStalledCluster(*sys, exact, o, nm.max, x, &ev, ls)) {
         ++res.stall_relaxations;
