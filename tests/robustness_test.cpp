@@ -190,9 +190,9 @@ TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
 // into each other's kinks in turn (docs/performance.md, tenth session): when the residual has
 // not halved in 4 iterations (stall_relax_ratio) the disks that carry it are relaxed by
 // local Gauss–Seidel sweeps (stall_relax_sweeps). On the
-// minimized packing's α = 120° path to 0.2 P, a sub-step stalls: without the relaxation it
-// exhausts its 40 iterations and is halved; with it, it converges. Both end at the same
-// response up to friction's path dependence.
+// minimized packing's α = 120° path to 0.2 P (contacts found at converged iterates only), a
+// sub-step stalls: without the relaxation it exhausts its 40 iterations and is halved; with
+// it, it converges. Both end at the same response up to friction's path dependence.
 TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
   const State st = Packing("minimized_iso");
   const double a = 120 * M_PI / 180;
@@ -201,6 +201,7 @@ TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
   auto run = [&](int sweeps) {
     QuasistaticOptions o;
     o.stall_relax_sweeps = sweeps;
+    o.early_contact_check = 0;  // with it, the contacts of this path join earlier and it does not stall
     const PathResult p = FollowStressPath(st, dir, 0.02, amplitudes, o);
     std::printf("  stall_relax_sweeps %d: %s; %d relaxations kept, %d Newton iterations, %d sub-steps rejected\n",
                 sweeps, ToString(p.summary.status), p.summary.n_stall_relaxations, p.summary.iterations,

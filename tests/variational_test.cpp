@@ -431,6 +431,43 @@ TEST(VariationalFactor, CollectiveShiftGetsPastALatticesSoftMode) {
   EXPECT_TRUE(without.status != StepSummary::Status::kConverged || without.iterations > 3 * with.iterations);
 }
 
+// Contacts that form during a sub-step join the system at the first iterate below
+// early_contact_check × tol (once per system) instead of at the converged iterate: the
+// iterations that converge again with them overlap the last ones. On the test packing's
+// deviatoric step, where a contact forms, both give the same equilibrium with the same
+// contacts formed, and the early check needs fewer Newton iterations. Newton goes there from
+// 2·10⁻³ to 10⁻⁶ to 2·10⁻¹²: the window of the default (100 × tol) holds no iterate, so the
+// test takes 10⁴ × tol.
+TEST(EarlyContactCheck, FormedContactsJoinBeforeTheTolerance) {
+  const State& st = testing::QsPacking();
+  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
+  auto run = [&](double early) {
+    QuasistaticOptions o;
+    o.early_contact_check = early;
+    const StepResult r = SolveStep(st, control, o);
+    std::printf("  early_contact_check %g: %s, %d Newton iterations, %d early rebuilds, %d contacts created\n", early,
+                ToString(r.summary.status), r.summary.iterations, r.summary.n_early_rebuilds, r.summary.n_created);
+    return r;
+  };
+  ASSERT_GT(QuasistaticOptions{}.early_contact_check, 0);
+  const StepResult with = run(1e4), without = run(0);
+  ASSERT_TRUE(with.summary.ok()) << with.summary.FullReport();
+  ASSERT_TRUE(without.summary.ok()) << without.summary.FullReport();
+  EXPECT_GE(with.summary.n_early_rebuilds, 1);
+  EXPECT_EQ(without.summary.n_early_rebuilds, 0);
+  EXPECT_GE(without.summary.n_created, 1);
+  EXPECT_EQ(with.summary.n_created, without.summary.n_created);
+  EXPECT_LT(with.summary.iterations, without.summary.iterations);
+  const double rel = (with.strain - without.strain).norm() / without.strain.norm();
+  std::printf("  |deps_early - deps_at_tolerance| / |deps| = %.3e\n", rel);
+  EXPECT_LT(rel, 1e-6);
+  for (const double bad : {-1.0, 0.5, std::nan("")}) {
+    QuasistaticOptions o;
+    o.early_contact_check = bad;
+    EXPECT_THROW(o.Validate(), InputError) << bad;
+  }
+}
+
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
 // the error, anything else is unknown (the CLI's --qs-method and the library's qs_method).
 TEST(SubstepMethods, OnlyVariationalIsAccepted) {

@@ -202,6 +202,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     quasistatic::SubstepResult sub = quasistatic::SolveSubstepVariational(cur, rattler, load, inner, variational, guess);
     s.iterations += sub.iterations;
     s.n_stall_relaxations += sub.stall_relaxations;
+    s.n_early_rebuilds += sub.early_rebuilds;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
     const int n_contacts = std::max<int>(1, static_cast<int>(cur.contacts.size()));
@@ -375,6 +376,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.n_rattlers_removed += s.n_rattlers_removed;
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
     total.n_stall_relaxations += s.n_stall_relaxations;
+    total.n_early_rebuilds += s.n_early_rebuilds;
     if (!s.ok()) {
       total.status = s.status;
       total.message = "amplitude " + FormatNumber(amp) + ": " + s.message;

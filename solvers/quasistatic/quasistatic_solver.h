@@ -133,6 +133,12 @@ struct QuasistaticOptions {
   // moves or turns no disk more than max_displacement. At most once in 4 iterations.
   int stall_relax_sweeps = 30;
   double stall_relax_ratio = 0.5;  // in (0, 1]
+  // Once per system (after each rebuild), at the first iterate whose max residual is below
+  // this multiple of tol, the contacts that formed (overlapping pairs not in the system)
+  // join it, with δ = 0 there, and Newton goes on: the 2–3 iterations that converge again
+  // with them overlap the last ones instead of following the converged iterate. Rattlers
+  // rejoin at converged iterates only. 0: off; otherwise ≥ 1.
+  double early_contact_check = 100;
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
   // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.
@@ -180,6 +186,7 @@ struct StepSummary {
   int n_rattlers_removed = 0;            // disks taken out during the step
   int n_rattlers_rejoined = 0;
   int n_stall_relaxations = 0;           // stalled iterations relaxed (stall_relax_sweeps), all sub-steps
+  int n_early_rebuilds = 0;              // rebuilds for contacts found before tol (early_contact_check)
   Residuals residuals;                   // final equilibrium residuals (DESIGN §2)
   double seconds = 0;
   bool ok() const { return status == Status::kConverged; }

@@ -58,6 +58,8 @@ void QuasistaticOptions::Validate() const {
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
   Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
+  Require(std::isfinite(early_contact_check) && (early_contact_check == 0 || early_contact_check >= 1),
+          Field("early_contact_check", early_contact_check, "must be 0 or >= 1"));
   Require(stall_relax_sweeps >= 0, Field("stall_relax_sweeps", stall_relax_sweeps, "must be >= 0"));
   Require(std::isfinite(stall_relax_ratio) && stall_relax_ratio > 0 && stall_relax_ratio <= 1,
           Field("stall_relax_ratio", stall_relax_ratio, "must be in (0, 1]"));
@@ -113,7 +115,8 @@ std::string StepSummary::FullReport() const {
   os << "  contacts: " << n_sliding << " sliding at the end, " << n_slid << " slid, " << n_opened << " opened, "
      << n_created << " created\n";
   os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined\n";
-  os << "  stalled iterations relaxed: " << n_stall_relaxations << "\n";
+  os << "  stalled iterations relaxed: " << n_stall_relaxations << "; early contact rebuilds: " << n_early_rebuilds
+     << "\n";
   os << "  residuals: max|F| " << residuals.max_force << ", max|M| " << residuals.max_moment << ", stress error "
      << residuals.max_stress_error << "\n";
   os << "  residual history:";

@@ -71,6 +71,7 @@ struct SubstepResult {
   int status_changes = 0;           // reference contacts that changed stick/slide/open, + created
   int removed = 0, rejoined = 0;
   int stall_relaxations = 0;        // stalled iterations relaxed (QuasistaticOptions::stall_relax_sweeps)
+  int early_rebuilds = 0;           // rebuilds for contacts found before the tolerance (early_contact_check)
   int collective_shifts = 0;        // collective shifts raised (QuasistaticOptions::collective_shift_step)
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step

@@ -743,6 +743,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     sys->Evaluate(x, exact, &ev, nullptr);
   }
   size_t history_from = 0;
+  bool early_checked = false;  // early_contact_check done for this system
   auto rebuild = [&](const std::vector<int>& join) {
     for (int i : join) builder.rattler()[i] = false;
     auto next = builder.Build();
@@ -751,6 +752,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     system_id = ++ls.systems_built;
     sys->Evaluate(x, exact, &ev, nullptr);
     history_from = res.history.size();
+    early_checked = false;
   };
   int structural_changes = 0;
   std::optional<State> separated;  // the converged iterate's state, rattlers separated
@@ -771,6 +773,21 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
     const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
+    // Contacts that formed join once per system before the tolerance (early_contact_check):
+    // the iterations that converge again with them then overlap the last ones.
+    if (o.early_contact_check > 0 && !early_checked && nm.max < o.early_contact_check * o.tol && nm.max >= o.tol &&
+        !o.frozen_thresholds && structural_changes < 50) {
+      early_checked = true;
+      std::vector<int> ignored;  // rattlers rejoin at a converged iterate only
+      if (const int added = AddFormedContacts(*sys, x, builder, &ignored, min_contacts); added > 0) {
+        ++structural_changes;
+        ++res.early_rebuilds;
+        if (o.verbosity >= 2)
+          std::fprintf(stderr, "    early contact check at residual %.3e: %d contacts formed\n", nm.max, added);
+        rebuild({});
+        continue;
+      }
+    }
     if (nm.max < o.tol || at_floor) {
       const AtTolerance next = CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes,
                                                 &res, rebuild, &separated);
