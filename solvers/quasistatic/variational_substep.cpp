@@ -513,7 +513,10 @@ bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact
   double moved = 0, turned = 0;  // the largest translation (d) and rotation (rad)
   for (int i = 0; i < sys.reference().NumDisks(); ++i)
     for (int c = 0; c < 3; ++c)
-      if (const int q = sys.DiskDof(i, c); q >= 0) (c == 2 ? turned : moved) = std::max(c == 2 ? turned : moved, std::abs(y[q] - x[q]));
+      if (const int q = sys.DiskDof(i, c); q >= 0) {
+        double& largest = c == 2 ? turned : moved;
+        largest = std::max(largest, std::abs(y[q] - x[q]));
+      }
   // As the global line search bounds a step (every dof, rotations in radians).
   const bool kept = after <= 0.5 * max_residual && std::max(moved, turned) <= o.max_displacement;
   if (o.verbosity >= 2)
