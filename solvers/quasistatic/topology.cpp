@@ -121,6 +121,11 @@ DiskRows RowsOf(const ResidualSystem& sys, const Eigen::VectorXd& r, int i) {
   return d;
 }
 
+double DiskResidual(const ResidualSystem& sys, const Eigen::VectorXd& r, int i) {
+  const DiskRows d = RowsOf(sys, r, i);
+  return std::max(d.force.norm(), std::abs(d.moment));
+}
+
 Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) {
   Norms nm;
   const Eigen::VectorXd& r = ev.residual;
@@ -129,9 +134,8 @@ Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure) 
   double m = 0;
   for (int i = 0; i < n; ++i) {
     if (sys.rattler()[i]) continue;
-    const DiskRows d = RowsOf(sys, r, i);
-    pinned += d.force;
-    const double di = std::max(d.force.norm(), std::abs(d.moment));
+    pinned += RowsOf(sys, r, i).force;
+    const double di = DiskResidual(sys, r, i);
     if (di > m) m = di, nm.worst_disk = i;
   }
   m = std::max(m, pinned.norm());

@@ -112,6 +112,8 @@ struct DiskRows {
   double moment = 0;
 };
 DiskRows RowsOf(const ResidualSystem& sys, const Eigen::VectorXd& r, int i);
+// max(|force|, |moment|) of disk i's rows: a disk's share of the max residual (Measure).
+double DiskResidual(const ResidualSystem& sys, const Eigen::VectorXd& r, int i);
 // The max residual / P (force and moment of every non-rattler disk, the pinned disk's force
 // implied by the others, stress errors) and the merit ½|W r|².
 Norms Measure(const ResidualSystem& sys, const Evaluation& ev, double pressure);

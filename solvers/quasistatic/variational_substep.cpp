@@ -442,20 +442,28 @@ SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int
   return res;
 }
 
-// Weak disks relaxed locally after the global step (RelaxDisk), with the thresholds at the
-// new iterate: stale ones would move the disks away from the Coulomb equilibrium that the
-// global step approaches. Leaves the exact evaluation at the new x in *ev.
-void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, const ResidualOptions& exact,
-                    const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
+// One Gauss–Seidel sweep of RelaxDisk over `disks` (neighbours and cell held), with the
+// thresholds at *ev (stale ones would move the disks away from the Coulomb equilibrium that
+// the iteration approaches); then the exact evaluation at the new x into *ev. Returns the
+// local iterations.
+int RelaxSweep(const ResidualSystem& sys, const std::vector<int>& disks, const std::vector<std::vector<int>>& of_disk,
+               const ResidualOptions& exact, const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev) {
   const std::vector<double> s = exact.thresholds ? *exact.thresholds : FrictionThresholds(*ev, sys.reference().params.mu);
   ResidualOptions local = exact;
   local.thresholds = &s;
   local.symmetric = true;
-  CpuTimer timer(&ls.cpu_relax);
-  const std::vector<std::vector<int>> of_disk = ContactsOfDisks(sys);
-  int local_iterations = 0;
-  for (int i : weak) local_iterations += RelaxDisk(sys, i, of_disk[i], local, o.kink_margin, o.max_displacement, x);
+  int iterations = 0;
+  for (int i : disks) iterations += RelaxDisk(sys, i, of_disk[i], local, o.kink_margin, o.max_displacement, x);
   sys.Evaluate(x, exact, ev, nullptr);
+  return iterations;
+}
+
+// Weak disks relaxed locally after the global step, with the thresholds at the new iterate
+// (RelaxSweep). Leaves the exact evaluation at the new x in *ev.
+void RelaxWeakDisks(const ResidualSystem& sys, const std::vector<int>& weak, const ResidualOptions& exact,
+                    const QuasistaticOptions& o, Eigen::VectorXd& x, Evaluation* ev, VariationalSolvers& ls) {
+  CpuTimer timer(&ls.cpu_relax);
+  const int local_iterations = RelaxSweep(sys, weak, ContactsOfDisks(sys), exact, o, x, ev);
   if (o.verbosity >= 2)
     std::fprintf(stderr, "      relaxed %zu weak disks (%d local iterations): residual %.3e\n", weak.size(),
                  local_iterations, Measure(sys, *ev, sys.reference().params.pressure).max);
@@ -467,9 +475,7 @@ std::vector<int> ResidualCluster(const ResidualSystem& sys, const Evaluation& ev
   std::vector<std::pair<double, int>> big;
   for (int i = 0; i < sys.reference().NumDisks(); ++i) {
     if (sys.rattler()[i]) continue;
-    const DiskRows d = RowsOf(sys, ev.residual, i);
-    const double di = std::max(d.force.norm(), std::abs(d.moment));
-    if (di > force) big.emplace_back(-di, i);
+    if (const double di = DiskResidual(sys, ev.residual, i); di > force) big.emplace_back(-di, i);
   }
   std::sort(big.begin(), big.end());
   std::vector<int> out;
@@ -480,7 +486,7 @@ std::vector<int> ResidualCluster(const ResidualSystem& sys, const Evaluation& ev
 // The relaxation of a stalled iteration (stall_relax_sweeps): Gauss–Seidel over the disks
 // that carry its residual — ResidualCluster above a tenth of the max residual (and above
 // 0.3·tol), re-selected each sweep — each disk relaxed on its share of the potential with
-// its neighbours and the cell held and the thresholds of the sweep's start (RelaxDisk), the
+// its neighbours and the cell held and the thresholds of the sweep's start (RelaxSweep), the
 // thresholds updated between sweeps (the successive approximations, local). A stall of the
 // global iteration is typically two or three weak disks (forces ~10⁻³ of the mean, their
 // contacts near their kinks) whose global Newton steps overshoot into each other's kinks in
@@ -502,12 +508,7 @@ bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact
     const std::vector<int> cluster =
         ResidualCluster(sys, ey, std::max(0.1 * max_residual, 0.3 * o.tol) * pressure, kMaxClusterDisks);
     if (cluster.empty()) break;
-    const std::vector<double> s = exact.thresholds ? *exact.thresholds : FrictionThresholds(ey, sys.reference().params.mu);
-    ResidualOptions fz = exact;
-    fz.thresholds = &s;
-    fz.symmetric = true;
-    for (int i : cluster) local += RelaxDisk(sys, i, of_disk[i], fz, o.kink_margin, o.max_displacement, y);
-    sys.Evaluate(y, exact, &ey, nullptr);
+    local += RelaxSweep(sys, cluster, of_disk, exact, o, y, &ey);
   }
   const double after = Measure(sys, ey, pressure).max;
   double moved = 0, turned = 0;  // the largest translation (d) and rotation (rad)
@@ -675,11 +676,12 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
 
 // At an iterate within tolerance: the contacts that formed (overlapping pairs not yet in the
 // system) and the rattlers wedged or stuck between non-rattlers join the system (`rebuild`,
-// at most 50 times per sub-step), and Newton goes on; otherwise the sub-step has converged.
+// at most kMaxStructuralChanges times per sub-step), and Newton goes on; otherwise the sub-step has converged.
 // With frozen thresholds a changed contact set is a failure (the convex problem is on the
 // start's contacts; *res says so). *separated receives the state at x with its rattlers
 // separated when it was computed (empty otherwise), for the sub-step's result.
 enum class AtTolerance { kConverged, kRebuilt, kFailed };
+constexpr int kMaxStructuralChanges = 50;  // rebuilds per sub-step (CheckAtTolerance, EarlyContactCheck)
 template <class Rebuild>
 AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
                              const ResidualOptions& exact, const QuasistaticOptions& o, int min_contacts, double residual,
@@ -700,7 +702,7 @@ AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const E
                    std::to_string(join.size()) + " disks rejoined); the convex problem is on the start's contacts";
     return AtTolerance::kFailed;
   }
-  if ((added == 0 && join.empty()) || *structural_changes >= 50) return AtTolerance::kConverged;
+  if ((added == 0 && join.empty()) || *structural_changes >= kMaxStructuralChanges) return AtTolerance::kConverged;
   ++*structural_changes;
   if (o.verbosity >= 2)
     std::fprintf(stderr, "    structural change at residual %.3e: %d contacts formed, %zu disks rejoin%s%s\n", residual,
@@ -712,6 +714,26 @@ AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const E
     if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
   }
   return AtTolerance::kRebuilt;
+}
+
+// The contacts that formed, looked for once per system before the tolerance
+// (early_contact_check, at an iterate with `residual` below early_contact_check × tol): they
+// join the system (`rebuild`), so that the iterations converging again with them overlap the
+// last ones. Rattlers rejoin at a converged iterate only (CheckAtTolerance). Returns whether
+// the system was rebuilt.
+template <class Rebuild>
+bool EarlyContactCheck(const ResidualSystem& sys, const Eigen::VectorXd& x, const QuasistaticOptions& o,
+                       int min_contacts, double residual, Builder& builder, int* structural_changes,
+                       SubstepResult* res, Rebuild&& rebuild) {
+  if (o.early_contact_check == 0 || o.frozen_thresholds || *structural_changes >= kMaxStructuralChanges) return false;
+  std::vector<int> ignored;
+  const int added = AddFormedContacts(sys, x, builder, &ignored, min_contacts);
+  if (added == 0) return false;
+  ++*structural_changes;
+  ++res->early_rebuilds;
+  if (o.verbosity >= 2) std::fprintf(stderr, "    early contact check at residual %.3e: %d contacts formed\n", residual, added);
+  rebuild({});
+  return true;
 }
 
 }  // namespace
@@ -776,20 +798,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
     const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
                           nm.max >= 0.5 * res.history[res.history.size() - 3];
-    // Contacts that formed join once per system before the tolerance (early_contact_check):
-    // the iterations that converge again with them then overlap the last ones.
-    if (o.early_contact_check > 0 && !early_checked && nm.max < o.early_contact_check * o.tol && nm.max >= o.tol &&
-        !o.frozen_thresholds && structural_changes < 50) {
+    if (!early_checked && nm.max < o.early_contact_check * o.tol && nm.max >= o.tol) {
       early_checked = true;
-      std::vector<int> ignored;  // rattlers rejoin at a converged iterate only
-      if (const int added = AddFormedContacts(*sys, x, builder, &ignored, min_contacts); added > 0) {
-        ++structural_changes;
-        ++res.early_rebuilds;
-        if (o.verbosity >= 2)
-          std::fprintf(stderr, "    early contact check at residual %.3e: %d contacts formed\n", nm.max, added);
-        rebuild({});
-        continue;
-      }
+      if (EarlyContactCheck(*sys, x, o, min_contacts, nm.max, builder, &structural_changes, &res, rebuild)) continue;
     }
     if (nm.max < o.tol || at_floor) {
       const AtTolerance next = CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes,
