@@ -275,6 +275,22 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   EXPECT_THROW(o.Validate(), InputError);
   o.collective_shift_step = 0;  // off
   EXPECT_NO_THROW(o.Validate());
+  o = QuasistaticOptions{};
+  o.stall_relax_sweeps = -1;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.stall_relax_sweeps = 0;  // off
+  EXPECT_NO_THROW(o.Validate());
+  for (const double ratio : {0.0, -0.5, 1.5, static_cast<double>(NAN)}) {
+    o.stall_relax_ratio = ratio;
+    EXPECT_THROW(o.Validate(), InputError) << ratio;
+  }
+  o = QuasistaticOptions{};
+  for (const double early : {-1.0, 0.5, static_cast<double>(NAN)}) {
+    o.early_contact_check = early;
+    EXPECT_THROW(o.Validate(), InputError) << early;
+  }
+  o.early_contact_check = 0;  // off
+  EXPECT_NO_THROW(o.Validate());
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);

@@ -19,7 +19,6 @@
 #include "solvers/minimize/minimize_enthalpy.h"
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/model/contacts.h"
-#include "src/model/error.h"
 #include "src/model/observables.h"
 #include "src/protocols/assembly.h"
 #include "src/protocols/biaxial.h"
@@ -223,14 +222,6 @@ TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
     worst = std::max(worst, (with.records[k].deps - without.records[k].deps).norm() / without.records[k].deps.norm());
   std::printf("  max |deps_with - deps_without| / |deps| = %.3e\n", worst);
   EXPECT_LT(worst, 1e-3);
-  for (const double ratio : {0.0, -0.5, 1.5, std::nan("")}) {
-    QuasistaticOptions bad;
-    bad.stall_relax_ratio = ratio;
-    EXPECT_THROW(bad.Validate(), InputError) << ratio;
-  }
-  QuasistaticOptions bad;
-  bad.stall_relax_sweeps = -1;
-  EXPECT_THROW(bad.Validate(), InputError);
 }
 
 std::vector<CorpusCase> Cases() {

@@ -461,11 +461,6 @@ TEST(EarlyContactCheck, FormedContactsJoinBeforeTheTolerance) {
   const double rel = (with.strain - without.strain).norm() / without.strain.norm();
   std::printf("  |deps_early - deps_at_tolerance| / |deps| = %.3e\n", rel);
   EXPECT_LT(rel, 1e-6);
-  for (const double bad : {-1.0, 0.5, std::nan("")}) {
-    QuasistaticOptions o;
-    o.early_contact_check = bad;
-    EXPECT_THROW(o.Validate(), InputError) << bad;
-  }
 }
 
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
