@@ -103,9 +103,12 @@ void RunCampaignCommand(CampaignArgs& a) {
     const int root_failed = mpi.BroadcastFromRoot(error.empty() ? 0 : 1);
     const int any_failed = mpi.AllreduceMax(error.empty() ? 0 : 1);
     if (any_failed) {
-      // Rank 0's message, or the other ranks' if rank 0 had none; exit code 2 everywhere.
+      // Rank 0's message, or the other ranks' if rank 0 had none; exit code 2 everywhere. The
+      // message is written before the ranks agree to stop: a rank that exits first makes
+      // mpiexec kill the others, which must not lose it.
+      if (!error.empty() && (mpi.rank() == 0 || !root_failed)) std::cerr << "granprobe: error: " << error << std::endl;
+      mpi.AllreduceMax(0);
       mpi.Finalize();
-      if (!error.empty() && (mpi.rank() == 0 || !root_failed)) throw InputError(error);
       std::exit(kExitBadInput);
     }
   }
