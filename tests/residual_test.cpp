@@ -412,6 +412,50 @@ TEST(SparseSolver, CholeskySolvesAndReusesTheAnalysis) {
   EXPECT_EQ(chol.analyses(), 1);
 }
 
+// Pattern reuse (the variational sub-step's factor): a matrix whose pattern lies within the
+// analyzed one is factored on it without a new analysis, and one with new entries is
+// analyzed once on the union, which then serves both; the solutions are those of each
+// matrix. Without pattern reuse every new pattern is analyzed.
+TEST(SparseSolver, CholeskyPatternReuseKeepsTheAnalysisForSubpatterns) {
+  const int n = 40;
+  auto with_links = [&](const std::vector<std::pair<int, int>>& links) {
+    SparseMatrix a = Laplacian1d(n, 0.05);
+    for (auto [i, j] : links) a.coeffRef(i, j) += -0.3, a.coeffRef(j, i) += -0.3, a.coeffRef(i, i) += 0.3,
+                              a.coeffRef(j, j) += 0.3;
+    a.makeCompressed();
+    return a;
+  };
+  const SparseMatrix full = with_links({{0, 10}, {5, 30}});  // two long links
+  const SparseMatrix one = with_links({{0, 10}});          // one of them opened
+  const SparseMatrix other = with_links({{0, 10}, {7, 20}});  // another formed
+  const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+  auto check = [&](CholeskySolver& chol, const SparseMatrix& a) {
+    const FactorInfo fi = chol.Factorize(a);
+    EXPECT_TRUE(fi.ok());
+    Eigen::VectorXd x;
+    EXPECT_TRUE(chol.SolveVector(b, &x));
+    const Eigen::VectorXd ref = Eigen::MatrixXd(a).ldlt().solve(b);
+    EXPECT_LT((x - ref).norm(), 1e-12 * ref.norm());
+    return fi.reused_analysis;
+  };
+  CholeskySolver reuse;
+  reuse.set_pattern_reuse(true);
+  EXPECT_FALSE(check(reuse, full));
+  EXPECT_TRUE(check(reuse, one));     // within the analyzed pattern
+  EXPECT_FALSE(check(reuse, other));  // (7, 20) is new: the union is analyzed
+  EXPECT_TRUE(check(reuse, full));    // within the union
+  EXPECT_TRUE(check(reuse, one));
+  EXPECT_EQ(reuse.analyses(), 2);
+  CholeskySolver plain;
+  for (const SparseMatrix* a : {&full, &one, &other, &full, &one}) check(plain, *a);
+  EXPECT_EQ(plain.analyses(), 5);
+  // Another size is analyzed afresh.
+  const FactorInfo bigger = reuse.Factorize(Laplacian1d(n + 1, 0.05));
+  EXPECT_TRUE(bigger.ok());
+  EXPECT_FALSE(bigger.reused_analysis);
+  EXPECT_EQ(reuse.analyses(), 3);
+}
+
 // GMRES preconditioned by the factor of a nearby matrix, in a weighted norm: it converges,
 // and its first preconditioned vector scaled by first_direction is the preconditioner applied
 // to b (the variational sub-step's frozen-threshold direction); 0 when b = 0 or when the

@@ -189,19 +189,23 @@ TEST_P(RobustnessCorpus, QuasistaticConvergesWhereTheDemDoesAndAgrees) {
 // into each other's kinks in turn (docs/performance.md, tenth session): when the residual has
 // not halved in 4 iterations (stall_relax_ratio) the disks that carry it are relaxed by
 // local Gauss–Seidel sweeps (stall_relax_sweeps). On the
-// minimized packing's α = 120° path to 0.2 P (contacts found at converged iterates only), a
-// sub-step stalls: without the relaxation it exhausts its 40 iterations and is halved; with
-// it, it converges. Both end at the same response up to friction's path dependence.
+// minimized packing's α = 210° path to 0.3 P (contacts found at converged iterates only),
+// sub-steps stall: without the relaxation two of them are rejected and halved (148 Newton
+// iterations); with it, none is (81). Both end at the same response up to friction's path dependence.
+// Which sub-step stalls depends on the rounding of the whole path (the eleventh session's
+// pattern reuse moved the stall of the α = 120° path to 0.2 P, the tenth session's case):
+// over 4 corpus packings × 24 directions × bases 0.01 and 0.03 P, the relaxation was kept in
+// 32 of 178 paths, with fewer iterations in 21 and more in 9 (docs/performance.md).
 TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
   const State st = Packing("minimized_iso");
-  const double a = 120 * M_PI / 180;
+  const double a = 210 * M_PI / 180;
   const Vec3 dir(std::cos(a), std::sin(a), 0);
   const std::vector<double> amplitudes = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
   auto run = [&](int sweeps) {
     QuasistaticOptions o;
     o.stall_relax_sweeps = sweeps;
     o.early_contact_check = 0;  // with it, the contacts of this path join earlier and it does not stall
-    const PathResult p = FollowStressPath(st, dir, 0.02, amplitudes, o);
+    const PathResult p = FollowStressPath(st, dir, 0.03, amplitudes, o);
     std::printf("  stall_relax_sweeps %d: %s; %d relaxations kept, %d Newton iterations, %d sub-steps rejected\n",
                 sweeps, ToString(p.summary.status), p.summary.n_stall_relaxations, p.summary.iterations,
                 p.summary.n_rejected_substeps);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <sstream>
 
 #include <cholmod.h>
@@ -48,6 +49,54 @@ struct Pattern {
     outer.assign(a.outerIndexPtr(), a.outerIndexPtr() + a.outerSize() + 1);
     inner.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
   }
+  // a's values at this pattern's entries into *values (0 where a has none); false if a has an
+  // entry outside the pattern or another size. Both sorted by row within a column.
+  bool Scatter(const SparseMatrix& a, std::vector<double>* values) const {
+    if (outer.size() != static_cast<size_t>(a.outerSize() + 1)) return false;
+    values->assign(inner.size(), 0.0);
+    const int* ao = a.outerIndexPtr();
+    const int* ai = a.innerIndexPtr();
+    const double* ax = a.valuePtr();
+    for (size_t c = 0; c + 1 < outer.size(); ++c) {
+      int q = outer[c];
+      for (int k = ao[c]; k < ao[c + 1]; ++k) {
+        while (q < outer[c + 1] && inner[q] < ai[k]) ++q;
+        if (q == outer[c + 1] || inner[q] != ai[k]) return false;
+        (*values)[q++] = ax[k];
+      }
+    }
+    return true;
+  }
+  // This pattern with a's entries added (same size).
+  void Unite(const SparseMatrix& a) {
+    std::vector<int> o(1, 0), in;
+    in.reserve(inner.size() + static_cast<size_t>(a.nonZeros()) / 16);
+    const int* ao = a.outerIndexPtr();
+    const int* ai = a.innerIndexPtr();
+    for (size_t c = 0; c + 1 < outer.size(); ++c) {
+      std::set_union(inner.begin() + outer[c], inner.begin() + outer[c + 1], ai + ao[c], ai + ao[c + 1],
+                     std::back_inserter(in));
+      o.push_back(static_cast<int>(in.size()));
+    }
+    outer = std::move(o);
+    inner = std::move(in);
+  }
+  // A CHOLMOD view of this pattern with `values`.
+  cholmod_sparse View(const std::vector<double>& values, int stype) const {
+    cholmod_sparse s{};
+    s.nrow = s.ncol = outer.size() - 1;
+    s.nzmax = inner.size();
+    s.p = const_cast<int*>(outer.data());
+    s.i = const_cast<int*>(inner.data());
+    s.x = const_cast<double*>(values.data());
+    s.stype = stype;
+    s.itype = CHOLMOD_INT;
+    s.xtype = CHOLMOD_REAL;
+    s.dtype = CHOLMOD_DOUBLE;
+    s.sorted = 1;
+    s.packed = 1;
+    return s;
+  }
 };
 
 // A CHOLMOD view of a column-major rows × cols array (not owned).
@@ -89,6 +138,7 @@ struct CholeskySolver::Impl {
   cholmod_common common;
   cholmod_factor* factor = nullptr;
   Pattern pattern;
+  std::vector<double> scattered;  // a matrix on `pattern` (pattern reuse)
   bool valid = false;
   // SolveVector's solution and workspace (cholmod_solve2 reuses them).
   cholmod_dense* x = nullptr;
@@ -127,14 +177,26 @@ FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
   FactorInfo info;
   cholmod_sparse view = View(a, -1);
   auto t0 = std::chrono::steady_clock::now();
-  if (!m.factor || !m.pattern.Matches(a)) {
+  // Pattern reuse: a within the analyzed pattern is factored on it (explicit zeros).
+  const bool within = pattern_reuse_ && m.factor && !m.pattern.Matches(a) && m.pattern.Scatter(a, &m.scattered);
+  if (within) view = m.pattern.View(m.scattered, -1);
+  if (!m.factor || (!within && !m.pattern.Matches(a))) {
+    // The union, unless it has grown a tenth beyond a (then a's own pattern, afresh).
+    const bool unite = pattern_reuse_ && m.factor && m.pattern.outer.size() == static_cast<size_t>(a.outerSize() + 1) &&
+                       static_cast<double>(m.pattern.inner.size()) <= 1.1 * static_cast<double>(a.nonZeros());
     if (m.factor) cholmod_free_factor(&m.factor, &m.common);
+    if (unite) {
+      m.pattern.Unite(a);
+      if (!m.pattern.Scatter(a, &m.scattered)) return BadInput("CholeskySolver: pattern union failed");
+      view = m.pattern.View(m.scattered, -1);
+    } else {
+      m.pattern.Store(a);
+    }
     m.factor = cholmod_analyze(&view, &m.common);
     if (!m.factor || m.common.status < CHOLMOD_OK) {
       m.pattern = {};
       return BadInput("CHOLMOD analyze failed (status " + std::to_string(m.common.status) + ")");
     }
-    m.pattern.Store(a);
     ++analyses_;
   } else {
     info.reused_analysis = true;

@@ -51,6 +51,12 @@ class CholeskySolver {
   CholeskySolver& operator=(const CholeskySolver&) = delete;
 
   FactorInfo Factorize(const SparseMatrix& a);
+  // With pattern reuse on, the analysis is kept for every matrix whose pattern is within the
+  // analyzed one (the matrix is factored with explicit zeros there), and a matrix with
+  // entries outside it is analyzed on the union of the two patterns (same size): a sequence
+  // of matrices whose patterns lose and regain a few entries (contacts opening and forming)
+  // is analyzed once per new entry set instead of once per pattern. Off by default.
+  void set_pattern_reuse(bool on) { pattern_reuse_ = on; }
   // Solves A·X = B (B: n×m). Returns false if there is no valid factorization.
   bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) const;
   // The same for one right-hand side, with CHOLMOD's solution and workspace kept between
@@ -68,6 +74,7 @@ class CholeskySolver {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   int analyses_ = 0;
+  bool pattern_reuse_ = false;
 };
 
 // UMFPACK LU of a general square matrix, symbolic analysis reused for an unchanged pattern.

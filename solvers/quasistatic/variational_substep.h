@@ -33,8 +33,10 @@
 namespace granprobe::quasistatic {
 
 // The factorization kept across iterations and sub-steps (its symbolic analysis reused while
-// the pattern holds) and the work counters.
+// the pattern stays within the analyzed one: CholeskySolver::set_pattern_reuse) and the
+// work counters.
 struct VariationalSolvers {
+  VariationalSolvers() { cholesky.set_pattern_reuse(true); }
   CholeskySolver cholesky;
   GmresWorkspace gmres;  // kept between solves
   // What the factor belongs to: the dof layout (rattler set, stress-controlled components),
