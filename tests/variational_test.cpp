@@ -26,6 +26,7 @@
 namespace granprobe {
 namespace {
 
+using quasistatic::AddFormedContacts;
 using quasistatic::AddNearPairs;
 using quasistatic::Builder;
 
@@ -461,6 +462,83 @@ TEST(EarlyContactCheck, FormedContactsJoinBeforeTheTolerance) {
   const double rel = (with.strain - without.strain).norm() / without.strain.norm();
   std::printf("  |deps_early - deps_at_tolerance| / |deps| = %.3e\n", rel);
   EXPECT_LT(rel, 1e-6);
+}
+
+// A disk that moves far within a sub-step must not pass through the rattlers, which are
+// not in the system: the contact search after a far move (contact_search_move) rejoins a
+// rattler that a disk overlaps by more than a quarter of that move; shallower overlaps (a
+// rattler's cage closing by a hair) are left to SeparateRattlers. A non-rattler of the test
+// packing is moved into the rattler next to it until they overlap by 0.01 d.
+TEST(MovedContactSearch, ARattlerThatADiskRunsIntoRejoins) {
+  const State& st = testing::QsPacking();
+  const std::vector<bool> rattler = FindRattlers(st);
+  StepLoad load;
+  load.stress_controlled = {true, true, true};
+  load.stress_target = StressVec3(st);
+  Builder builder(st, load, rattler);
+  const auto sys = builder.Build();
+  // The closest pair of a rattler and a non-rattler (reference geometry).
+  int r = -1, j = -1;
+  Vec2 branch = Vec2::Zero();  // from r to j
+  double best = 1e300;
+  const Cell cell = st.cell;
+  for (int a = 0; a < st.NumDisks(); ++a) {
+    if (!rattler[a]) continue;
+    for (int b = 0; b < st.NumDisks(); ++b) {
+      if (rattler[b] || b == sys->pinned_disk()) continue;  // the pinned disk has no dofs
+      Vec2 ds = st.s[b] - st.s[a];
+      ds += cell.MinimumImageShift(ds).cast<double>();
+      const Vec2 bv = cell.h() * ds;
+      const double gap = bv.norm() - st.radius[a] - st.radius[b];
+      if (gap < best) best = gap, r = a, j = b, branch = bv;
+    }
+  }
+  ASSERT_GE(r, 0) << "the test packing has no rattler";
+  std::printf("  rattler %d, non-rattler %d, gap %.3e d\n", r, j, best);
+  ASSERT_LT(best, 0.1);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
+  const Vec2 move = -(best + 0.01) * branch.normalized();
+  for (int c = 0; c < 2; ++c) x[sys->DiskDof(j, c)] = move[c];
+  auto joined = [&](double deep_overlap) {
+    std::vector<int> join;
+    Builder b = builder;
+    AddFormedContacts(*sys, x, b, &join, 2, deep_overlap);
+    return std::find(join.begin(), join.end(), r) != join.end();
+  };
+  EXPECT_TRUE(joined(0.005)) << "the rattler run into by 0.01 d does not rejoin";
+  EXPECT_FALSE(joined(0.02)) << "an overlap below the threshold rejoins";
+  std::printf("  wedged (the at-tolerance rule): %d\n", static_cast<int>(joined(-1)));
+}
+
+// The contact search after a far move, forced at every iterate (a threshold of 10⁻⁹ d) on
+// the deviatoric step of the test packing where a contact forms: the contact joins at the
+// first iterate that overlaps it, and the equilibrium is the one of the default rules (no
+// disk moves 0.02 d there), with the same contacts created, to 10⁻⁴ of |δε⃗| (measured
+// 5·10⁻⁵: the formed contact's tangential spring counts from the iterate where it is
+// found, a few iterations earlier than at the tolerance).
+TEST(MovedContactSearch, SearchesAtEveryIterateGiveTheSameEquilibrium) {
+  const State& st = testing::QsPacking();
+  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
+  auto run = [&](double move) {
+    QuasistaticOptions o;
+    o.contact_search_move = move;
+    o.early_contact_check = 0;
+    const StepResult r = SolveStep(st, control, o);
+    std::printf("  contact_search_move %g: %s, %d Newton iterations, %d searches that rebuilt, %d contacts created\n",
+                move, ToString(r.summary.status), r.summary.iterations, r.summary.n_moved_searches, r.summary.n_created);
+    return r;
+  };
+  ASSERT_GT(QuasistaticOptions{}.contact_search_move, 0);
+  const StepResult every = run(1e-9), standard = run(QuasistaticOptions{}.contact_search_move);
+  ASSERT_TRUE(every.summary.ok()) << every.summary.FullReport();
+  ASSERT_TRUE(standard.summary.ok()) << standard.summary.FullReport();
+  EXPECT_GE(every.summary.n_moved_searches, 1);
+  EXPECT_EQ(standard.summary.n_moved_searches, 0);
+  EXPECT_GE(standard.summary.n_created, 1);
+  EXPECT_EQ(every.summary.n_created, standard.summary.n_created);
+  const double rel = (every.strain - standard.strain).norm() / standard.strain.norm();
+  std::printf("  |deps_every - deps_standard| / |deps| = %.3e\n", rel);
+  EXPECT_LT(rel, 1e-4);
 }
 
 // "variational" is the only sub-step formulation; the removed semismooth one is named in

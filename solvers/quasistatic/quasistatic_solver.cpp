@@ -43,17 +43,27 @@ void MergeSlips(std::vector<ContactSlip>& total, const std::vector<ContactSlip>&
 }
 
 // Force-carrying contacts of `a` without a counterpart in `b` (same pair, normal within ~25°).
+// The pairs of `b` sorted (a pair may carry two contacts in a small periodic cell).
 int Unmatched(const State& a, const State& b) {
-  std::multimap<std::pair<int, int>, Vec2> normals;
+  struct Keyed {
+    std::pair<int, int> pair;
+    Vec2 normal;
+  };
+  std::vector<Keyed> normals;
+  normals.reserve(b.contacts.size());
   for (const Contact& c : b.contacts)
-    if (c.fn > 0) normals.emplace(std::make_pair(c.i, c.j), b.Branch(c).normalized());
+    if (c.fn > 0) normals.push_back({{c.i, c.j}, b.Branch(c).normalized()});
+  const auto by_pair = [](const Keyed& x, const Keyed& y) { return x.pair < y.pair; };
+  std::sort(normals.begin(), normals.end(), by_pair);
   int count = 0;
   for (const Contact& c : a.contacts) {
     if (c.fn <= 0) continue;
     const Vec2 n = a.Branch(c).normalized();
     bool found = false;
-    auto [lo, hi] = normals.equal_range({c.i, c.j});
-    for (auto it = lo; it != hi && !found; ++it) found = it->second.dot(n) > 0.9;
+    const Keyed key{{c.i, c.j}, Vec2::Zero()};
+    for (auto it = std::lower_bound(normals.begin(), normals.end(), key, by_pair);
+         it != normals.end() && it->pair == key.pair && !found; ++it)
+      found = it->normal.dot(n) > 0.9;
     count += !found;
   }
   return count;
@@ -203,6 +213,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
     s.iterations += sub.iterations;
     s.n_stall_relaxations += sub.stall_relaxations;
     s.n_early_rebuilds += sub.early_rebuilds;
+    s.n_moved_searches += sub.moved_searches;
     s.linear_solves += sub.linear_solves;
     s.residual_history.insert(s.residual_history.end(), sub.history.begin(), sub.history.end());
     const int n_contacts = std::max<int>(1, static_cast<int>(cur.contacts.size()));
@@ -377,6 +388,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     total.n_rattlers_rejoined += s.n_rattlers_rejoined;
     total.n_stall_relaxations += s.n_stall_relaxations;
     total.n_early_rebuilds += s.n_early_rebuilds;
+    total.n_moved_searches += s.n_moved_searches;
     if (!s.ok()) {
       total.status = s.status;
       total.message = "amplitude " + FormatNumber(amp) + ": " + s.message;

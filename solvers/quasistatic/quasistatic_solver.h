@@ -139,6 +139,13 @@ struct QuasistaticOptions {
   // with them overlap the last ones instead of following the converged iterate. Rattlers
   // rejoin at converged iterates only. 0: off; otherwise ≥ 1.
   double early_contact_check = 100;
+  // The system's contacts are those of the sub-step's start and those found since: a disk
+  // that moves far within a sub-step (a local rearrangement) would pass through disks it
+  // does not see, rattlers included (they are not in the system). When some disk has moved
+  // by more than contact_search_move (d) since the last contact search, the contacts are
+  // searched again at that iterate: pairs that overlap join the system, and so do the
+  // rattlers that a disk overlaps (they are then pushed, not passed through). 0: off; ≥ 0.
+  double contact_search_move = 0.02;
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
   // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.
@@ -187,6 +194,7 @@ struct StepSummary {
   int n_rattlers_rejoined = 0;
   int n_stall_relaxations = 0;           // stalled iterations relaxed (stall_relax_sweeps), all sub-steps
   int n_early_rebuilds = 0;              // rebuilds for contacts found before tol (early_contact_check)
+  int n_moved_searches = 0;              // rebuilds by the contact search after a far move (contact_search_move)
   Residuals residuals;                   // final equilibrium residuals (DESIGN §2)
   double seconds = 0;
   bool ok() const { return status == Status::kConverged; }

@@ -60,6 +60,8 @@ void QuasistaticOptions::Validate() const {
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
   Require(std::isfinite(early_contact_check) && (early_contact_check == 0 || early_contact_check >= 1),
           Field("early_contact_check", early_contact_check, "must be 0 or >= 1"));
+  Require(std::isfinite(contact_search_move) && contact_search_move >= 0,
+          Field("contact_search_move", contact_search_move, "must be >= 0"));
   Require(stall_relax_sweeps >= 0, Field("stall_relax_sweeps", stall_relax_sweeps, "must be >= 0"));
   Require(std::isfinite(stall_relax_ratio) && stall_relax_ratio > 0 && stall_relax_ratio <= 1,
           Field("stall_relax_ratio", stall_relax_ratio, "must be in (0, 1]"));
@@ -116,7 +118,7 @@ std::string StepSummary::FullReport() const {
      << n_created << " created\n";
   os << "  rattlers: " << n_rattlers_removed << " removed, " << n_rattlers_rejoined << " rejoined\n";
   os << "  stalled iterations relaxed: " << n_stall_relaxations << "; early contact rebuilds: " << n_early_rebuilds
-     << "\n";
+     << "; contact searches after far moves: " << n_moved_searches << "\n";
   os << "  residuals: max|F| " << residuals.max_force << ", max|M| " << residuals.max_moment << ", stress error "
      << residuals.max_stress_error << "\n";
   os << "  residual history:";

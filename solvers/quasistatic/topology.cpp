@@ -18,6 +18,7 @@ struct Overlaps {
   std::vector<PairCandidate> pairs;  // overlapping pairs, k relative to the unwrapped positions
   // Rattlers overlapping non-rattlers that cannot be pushed out of them (CanSeparate).
   std::vector<int> wedged;
+  std::vector<int> deep;  // rattlers overlapping a non-rattler by more than FindOverlaps' `deep` (sorted)
 };
 
 // The pushes that move rattlers out of overlap (SeparateRattlers, CanSeparate): at most
@@ -56,7 +57,7 @@ bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
   return false;
 }
 
-Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
+Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x, double deep_overlap) {
   Cell cell;
   const std::vector<Vec2> s = CurrentReduced(sys, x, &cell);
   std::vector<Vec2> wrapped(s.size());
@@ -72,7 +73,7 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
   // overlap must not be into another disk.
   const double skin = RattlerSkin(radius);
   std::map<int, std::vector<std::pair<Vec2, double>>> near;  // rattler → (branch, reach)
-  std::set<int> touching;
+  std::set<int> touching, deep;
   for (PairCandidate p : FindPairs(cell, wrapped, radius, skin)) {
     const Vec2 b = cell.h() * (wrapped[p.j] - wrapped[p.i] + p.k.cast<double>());
     const double reach = radius[p.i] + radius[p.j];
@@ -82,7 +83,9 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x) {
     const int r = rattler[p.i] ? p.i : p.j;
     near[r].emplace_back(r == p.i ? b : Vec2(-b), reach);
     if (b.norm() < reach) touching.insert(r);
+    if (deep_overlap >= 0 && b.norm() < reach - deep_overlap) deep.insert(r);
   }
+  o.deep.assign(deep.begin(), deep.end());
   for (int r : touching) {
     std::vector<Vec2> b;
     std::vector<double> reach;
@@ -168,24 +171,38 @@ std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorX
 // left overlapping one would load it outside the system; in the system it finds its
 // equilibrium, or its contacts open and the shift of its Hessian block holds it). Rattlers that only
 // graze their cage stay out: SeparateRattlers moves them clear at the end of the sub-step.
+namespace {
+
+// The keys of the system's contacts, sorted (binary_search: a set of 10⁴ keys costs more to
+// build than the search it serves).
+std::vector<Key> SortedContactKeys(const ResidualSystem& sys) {
+  std::vector<Key> keys;
+  keys.reserve(sys.contacts().size());
+  for (const ResidualContact& c : sys.contacts()) keys.push_back(MakeKey(c.i, c.j, c.k));
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
+}  // namespace
+
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
-                      std::vector<int>* rejoin, int min_contacts) {
-  std::set<Key> existing;
-  for (const ResidualContact& c : sys.contacts()) existing.insert(MakeKey(c.i, c.j, c.k));
-  const Overlaps o = FindOverlaps(sys, x);
+                      std::vector<int>* rejoin, int min_contacts, double deep_overlap) {
+  const std::vector<Key> existing = SortedContactKeys(sys);
+  const Overlaps o = FindOverlaps(sys, x, deep_overlap);
   const auto& rattler = sys.rattler();
   const State& ref = sys.reference();
   int added = 0;
   for (const PairCandidate& p : o.pairs) {
     if (rattler[p.i] || rattler[p.j]) continue;
-    if (existing.count(MakeKey(p.i, p.j, p.k))) continue;
+    if (std::binary_search(existing.begin(), existing.end(), MakeKey(p.i, p.j, p.k))) continue;
     ResidualContact c = sys.MakeContact(p.i, p.j, p.k, 0.0);
     c.branch0 = sys.Branch(x, c);
     c.rot0 = ref.radius[p.i] * sys.Rotation(x, p.i) + ref.radius[p.j] * sys.Rotation(x, p.j);
     builder.formed().push_back(c);
     ++added;
   }
-  rejoin->insert(rejoin->end(), o.wedged.begin(), o.wedged.end());
+  const std::vector<int>& join = deep_overlap >= 0 ? o.deep : o.wedged;
+  rejoin->insert(rejoin->end(), join.begin(), join.end());
   return added;
 }
 
@@ -201,13 +218,13 @@ std::vector<int> StuckRattlers(const State& separated, const std::vector<bool>& 
 
 int AddNearPairs(const ResidualSystem& sys, double skin, Builder& builder) {
   if (!(skin > 0)) return 0;
-  std::set<Key> existing;
-  for (const ResidualContact& c : sys.contacts()) existing.insert(MakeKey(c.i, c.j, c.k));
+  const std::vector<Key> existing = SortedContactKeys(sys);
   const State& ref = sys.reference();
   const auto& rattler = sys.rattler();
   int added = 0;
   for (const PairCandidate& p : FindPairs(ref.cell, ref.s, ref.radius, skin)) {
-    if (rattler[p.i] || rattler[p.j] || existing.count(MakeKey(p.i, p.j, p.k))) continue;
+    if (rattler[p.i] || rattler[p.j] || std::binary_search(existing.begin(), existing.end(), MakeKey(p.i, p.j, p.k)))
+      continue;
     builder.formed().push_back(sys.MakeContact(p.i, p.j, p.k, 0.0));
     ++added;
   }

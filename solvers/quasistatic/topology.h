@@ -72,6 +72,7 @@ struct SubstepResult {
   int removed = 0, rejoined = 0;
   int stall_relaxations = 0;        // stalled iterations relaxed (QuasistaticOptions::stall_relax_sweeps)
   int early_rebuilds = 0;           // rebuilds for contacts found before the tolerance (early_contact_check)
+  int moved_searches = 0;           // rebuilds by the contact search after a far move (contact_search_move)
   int collective_shifts = 0;        // collective shifts raised (QuasistaticOptions::collective_shift_step)
   double max_strain = 0;            // max |ε⃗| over the iterates (load-limit diagnosis)
   std::vector<ContactSlip> slips;   // contacts sliding at the end, slip in this sub-step
@@ -126,9 +127,10 @@ std::vector<Vec2> CurrentReduced(const ResidualSystem& sys, const Eigen::VectorX
 
 // Adds the overlapping pairs of non-rattlers that are not contacts of the system yet to the
 // builder, with δ = 0 at x. Returns the number added; `rejoin` receives the rattlers wedged
-// between non-rattlers (overlapping them with no position of their own that overlaps none).
+// between non-rattlers (overlapping them with no position of their own that overlaps none),
+// or, with deep_overlap ≥ 0, the rattlers that a non-rattler overlaps by more than it (d).
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
-                      std::vector<int>* rejoin, int min_contacts);
+                      std::vector<int>* rejoin, int min_contacts, double deep_overlap = -1);
 
 // Adds the pairs of non-rattlers closer than `skin` (gap, d) in the reference that are not
 // contacts of the system yet, as open contacts with δ = 0 from the reference geometry: a

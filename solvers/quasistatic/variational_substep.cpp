@@ -736,6 +736,44 @@ bool EarlyContactCheck(const ResidualSystem& sys, const Eigen::VectorXd& x, cons
   return true;
 }
 
+// The largest translation of a disk between y and x (same layout), d.
+double LargestMove(const ResidualSystem& sys, const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+  double moved = 0;
+  for (int i = 0; i < sys.reference().NumDisks(); ++i)
+    for (int c = 0; c < 2; ++c)
+      if (const int q = sys.DiskDof(i, c); q >= 0) moved = std::max(moved, std::abs(x[q] - y[q]));
+  return moved;
+}
+
+// The contact search of an iterate at which some disk has moved by more than
+// contact_search_move since the last search: the pairs that overlap join the system, and so
+// do the rattlers that a disk overlaps by more than kDeepOverlap of that move (`rebuild`, then
+// the contacts of the rejoined disks); shallower overlaps of rattlers, their cage closing by
+// a hair, are left to SeparateRattlers as at converged iterates. Returns whether the system
+// was rebuilt.
+constexpr double kDeepOverlap = 0.25;
+template <class Rebuild>
+bool MovedContactSearch(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
+                        const QuasistaticOptions& o, int min_contacts, Builder& builder, int* structural_changes,
+                        SubstepResult* res, Rebuild&& rebuild) {
+  std::vector<int> join;
+  const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts, kDeepOverlap * o.contact_search_move);
+  if (!o.remove_rattlers) join.clear();
+  if (added == 0 && join.empty()) return false;
+  ++*structural_changes;
+  ++res->moved_searches;
+  res->rejoined += static_cast<int>(join.size());
+  if (o.verbosity >= 2)
+    std::fprintf(stderr, "    contact search after a move beyond %.3g d: %d contacts formed, %zu rattlers rejoin\n",
+                 o.contact_search_move, added, join.size());
+  rebuild(join);  // replaces *sys and maps x
+  if (!join.empty()) {
+    std::vector<int> ignored;
+    if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
+  }
+  return true;
+}
+
 }  // namespace
 
 SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
@@ -769,6 +807,9 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   }
   size_t history_from = 0;
   bool early_checked = false;  // early_contact_check done for this system
+  // The iterate of the last contact search (contact_search_move): the start's contacts are
+  // those of the reference.
+  Eigen::VectorXd x_searched = Eigen::VectorXd::Zero(sys->num_dofs());
   auto rebuild = [&](const std::vector<int>& join) {
     for (int i : join) builder.rattler()[i] = false;
     auto next = builder.Build();
@@ -778,6 +819,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     sys->Evaluate(x, exact, &ev, nullptr);
     history_from = res.history.size();
     early_checked = false;
+    x_searched = x;
   };
   int structural_changes = 0;
   std::optional<State> separated;  // the converged iterate's state, rattlers separated
@@ -966,6 +1008,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     }
     x += lsr.step * d;
     if (!weak.empty() && o.relax_floor > 0) RelaxWeakDisks(*sys, weak, exact, o, x, &ev, ls);
+    if (o.contact_search_move > 0 && !o.frozen_thresholds && structural_changes < kMaxStructuralChanges &&
+        LargestMove(*sys, x, x_searched) > o.contact_search_move) {
+      // x_searched = x: by the rebuild, or here when nothing was found.
+      if (!MovedContactSearch(sys, x, o, min_contacts, builder, &structural_changes, &res, rebuild)) x_searched = x;
+    }
   }
   res.residual = res.history.back();
   if (!converged) {
