@@ -4,7 +4,8 @@
 //   elastic, δε⃗ = C⁻¹δσ⃗, with C within O(P/K_N) of the analytic affine moduli;
 // - the table's decomposition δε⃗ᴾ = δε⃗ − C⁻¹δσ⃗ and the sliding table are consistent;
 // - bad input (state not in equilibrium, zero / non-finite directions, amplitudes, solver names)
-//   exits 2 with one message and writes nothing; --polish polishes with a warning;
+//   exits 2 with one message and writes nothing; --polish polishes with a warning (the
+//   quasistatic solver directly, the DEM first with --polish-substeps 0 or when that fails);
 // - a failed direction is recorded with its status and NaN strains, and the command exits 1.
 #include <gtest/gtest.h>
 
@@ -206,6 +207,7 @@ TEST(ProbeCli, BadInputExitsTwoAndWritesNothing) {
       {"decreasing amplitudes", f.good + " --set inplane --amplitudes 3,2", "increase"},
       {"solver", f.good + " --set inplane --solver newton", "unknown solver"},
       {"base", f.good + " --set inplane --base -1", "base"},
+      {"polish budget", f.rough + " --set inplane --polish --polish-substeps -1", "polish_substeps = -1"},
       {"missing state", f.dir + "/none.h5 --set inplane", "none.h5"},
       {"quasistatic method", f.good + " --set inplane --qs-method newton", "--qs-method newton"},
   };
@@ -222,19 +224,42 @@ TEST(ProbeCli, BadInputExitsTwoAndWritesNothing) {
 
 TEST(ProbeCli, PolishWarnsAndProbes) {
   const Files& f = StateFiles();
+  // The default: the quasistatic polish of the input, without the DEM.
   const std::string out = f.dir + "/polished.csv";
   const auto r = RunCli("probe " + f.rough + " --set shear --amplitudes 1:2 --polish --quiet -o " + out);
   std::printf("  exit %d: %s", r.exit_code, r.err.c_str());
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("warning"), std::string::npos);
   EXPECT_NE(r.err.find("polished to"), std::string::npos);
-  // The quasistatic polish: a DEM relaxation to 10⁻⁸ first, then Newton.
-  EXPECT_NE(r.err.find("relaxed by the DEM to"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("then by the quasistatic solver"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(": by the quasistatic solver ("), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("DEM"), std::string::npos) << r.err;
   const auto rows = ReadProbeTable(out);
   ASSERT_EQ(rows.size(), 4u);
   for (const auto& row : rows) EXPECT_EQ(row.status, "converged");
   EXPECT_TRUE(fs::exists(f.dir + "/polished.sliding.csv"));
+
+  // --polish-substeps 0: a DEM relaxation to 10⁻⁸ first, then Newton.
+  const std::string out0 = f.dir + "/polished0.csv";
+  const auto r0 =
+      RunCli("probe " + f.rough + " --set shear --amplitudes 1:2 --polish --polish-substeps 0 --quiet -o " + out0);
+  std::printf("  exit %d: %s", r0.exit_code, r0.err.c_str());
+  EXPECT_EQ(r0.exit_code, 0) << r0.err;
+  EXPECT_NE(r0.err.find(": relaxed by the DEM to"), std::string::npos) << r0.err;
+  EXPECT_NE(r0.err.find("then by the quasistatic solver"), std::string::npos) << r0.err;
+  const auto rows0 = ReadProbeTable(out0);
+  ASSERT_EQ(rows0.size(), 4u);
+  for (const auto& row : rows0) EXPECT_EQ(row.status, "converged");
+
+  // A direct polish that fails (one sub-step of one Newton iteration: the rough lattice needs
+  // two) falls back to the DEM relaxation, and says so.
+  const std::string out1 = f.dir + "/polished1.csv";
+  const auto r1 = RunCli("probe " + f.rough +
+                         " --set shear --amplitudes 1:2 --polish --polish-substeps 1 --max-iterations 1 --quiet -o " + out1);
+  std::printf("  exit %d: %s", r1.exit_code, r1.err.c_str());
+  EXPECT_EQ(r1.exit_code, 0) << r1.err;
+  EXPECT_NE(r1.err.find(": the quasistatic polish of the input failed (no_convergence"), std::string::npos) << r1.err;
+  EXPECT_NE(r1.err.find("); relaxed by the DEM to"), std::string::npos) << r1.err;
+  EXPECT_EQ(ReadProbeTable(out1).size(), 4u);
 }
 
 TEST(ProbeCli, WritesTableAndSlidingCompanion) {

@@ -118,6 +118,9 @@ void RegisterProbe(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--polish", args->options.polish,
                 "polish an input that is not in equilibrium to --tol (with a warning) instead of refusing it");
+  cmd->add_option("--polish-substeps", args->options.polish_substeps,
+                  "quasistatic, ipopt: sub-step budget of the direct quasistatic polish; 0 = a DEM relaxation first")
+      ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "probe table (CSV)")->required();
   cmd->add_option("--sliding", args->sliding, "per-contact sliding table (default: OUTPUT stem + .sliding.csv)");
   cmd->add_option("--slip-threshold", args->options.slip_threshold,

@@ -159,6 +159,8 @@ void ProbeOptions::Validate() const {
   for (size_t a = 0; a < amplitudes.size(); ++a)
     Require(std::isfinite(amplitudes[a]) && amplitudes[a] > 0 && (a == 0 || amplitudes[a] > amplitudes[a - 1]),
             "ProbeOptions::amplitudes: must be finite, > 0 and increasing");
+  Require(polish_substeps >= 0,
+          "ProbeOptions::polish_substeps = " + std::to_string(polish_substeps) + ": must be >= 0");
   Require(std::isfinite(slip_threshold) && slip_threshold >= 0,
           "ProbeOptions::slip_threshold = " + std::to_string(slip_threshold) + ": must be >= 0");
   QuasistaticOptions q = quasistatic;
@@ -219,27 +221,42 @@ ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bo
       how = "relaxed by the DEM (" + std::to_string(a.steps) + " steps)";
       Require(a.ok(), what + "; polishing by DEM relaxation failed: " + a.BriefReport());
     } else {
-      // Quasistatic and Ipopt: the DEM first relaxes the state to kPrePolishTol, then the
-      // quasistatic polish takes it to tol. Near a stress peak the quasistatic polish of a
-      // 10⁻⁴ DEM state crawls (hundreds of contacts cross their Coulomb limit along its
-      // path: 593 s on the 5600-disk 1.8 stop; this way 39 790 DEM steps, then 122 Newton
-      // iterations); elsewhere the relaxation costs a few seconds (2.8 s at 5600 disks).
-      // A relaxation that does not converge is kept only if it lowered the residual.
-      State relaxed = s0;
-      const AdvanceSummary a =
-          relax(relaxed, std::max(tol, kPrePolishTol), std::min(options.dem.max_steps, kPrePolishMaxSteps));
-      const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
-      const bool keep = a.ok() || relaxed_residual < r0.Max();
-      if (keep) s0 = std::move(relaxed);
-      how = keep ? "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) + " steps)"
-                 : std::string("the DEM relaxation discarded (it did not lower the residual)");
-      if (!a.ok())
-        out.warnings.push_back("the DEM relaxation before the quasistatic polish did not converge (" + a.BriefReport() +
-                               ")" + (keep ? "; its state is polished" : "; the input is polished"));
-      const StepResult p = Polish(s0, q);
-      Require(p.summary.ok(), what + "; polishing failed: " + p.summary.BriefReport());
-      s0 = p.state;
-      how += ", then by the quasistatic solver (" + std::to_string(p.summary.iterations) + " Newton iterations)";
+      // Quasistatic and Ipopt: the quasistatic polish of the input, within polish_substeps
+      // sub-steps (no restart). If that fails (or polish_substeps = 0), the DEM first relaxes
+      // the state to kPrePolishTol and the quasistatic polish takes it from there; a
+      // relaxation that does not converge is kept only if it lowered the residual. The DEM
+      // came first while the semismooth sub-step crawled through such polishes near a stress
+      // peak; the variational one polishes the biaxial stops directly, in a tenth of the
+      // relaxation's time (docs/performance.md, eleventh session).
+      QuasistaticOptions direct = q;
+      direct.max_substeps = std::max(1, options.polish_substeps);
+      direct.restart_substeps = 0;
+      StepResult p;
+      if (options.polish_substeps > 0) p = Polish(s0, direct);
+      if (options.polish_substeps > 0 && p.summary.ok()) {
+        s0 = p.state;
+        how = "by the quasistatic solver (" + std::to_string(p.summary.iterations) + " Newton iterations)";
+      } else {
+        State relaxed = s0;
+        const AdvanceSummary a =
+            relax(relaxed, std::max(tol, kPrePolishTol), std::min(options.dem.max_steps, kPrePolishMaxSteps));
+        const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
+        const bool keep = a.ok() || relaxed_residual < r0.Max();
+        if (keep) s0 = std::move(relaxed);
+        how = (options.polish_substeps > 0
+                   ? "the quasistatic polish of the input failed (" + p.summary.BriefReport() + "); "
+                   : std::string()) +
+              (keep ? "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) +
+                          " steps)"
+                    : std::string("the DEM relaxation discarded (it did not lower the residual)"));
+        if (!a.ok())
+          out.warnings.push_back("the DEM relaxation before the quasistatic polish did not converge (" +
+                                 a.BriefReport() + ")" + (keep ? "; its state is polished" : "; the input is polished"));
+        const StepResult p2 = Polish(s0, q);
+        Require(p2.summary.ok(), what + "; polishing failed: " + p2.summary.BriefReport());
+        s0 = p2.state;
+        how += ", then by the quasistatic solver (" + std::to_string(p2.summary.iterations) + " Newton iterations)";
+      }
     }
     const Residuals r1 = ComputeResiduals(s0, FindRattlers(s0));
     out.warnings.push_back(what + "; polished to " + Format("%.3g", r1.Max()) + ": " + how);

@@ -38,9 +38,13 @@ struct ProbeOptions {
   double tol = 0;
   // The input state must be in equilibrium to the probe tolerance. If it is not: polish it
   // first (polish = true; a warning) or refuse (InputError naming the residual). The polish
-  // is a DEM relaxation for dem; for quasistatic/ipopt, a DEM relaxation to max(tol, 10⁻⁸),
-  // then the quasistatic Polish to tol.
+  // is a DEM relaxation for dem; for quasistatic/ipopt, the quasistatic Polish to tol within
+  // polish_substeps sub-steps, and if that fails a DEM relaxation to max(tol, 10⁻⁸), then the
+  // quasistatic Polish to tol.
   bool polish = false;
+  // Sub-step budget of the direct quasistatic polish (quasistatic/ipopt); 0: the DEM
+  // relaxation first. ≥ 0.
+  int polish_substeps = 64;
   QuasistaticOptions quasistatic;  // tol, input_policy overridden
   DemProbeOptions dem;             // tol overridden
   // A contact counts as sliding (n_sliding, sliding table) when |slip| exceeds this fraction
