@@ -291,6 +291,13 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   }
   o.early_contact_check = 0;  // off
   EXPECT_NO_THROW(o.Validate());
+  o = QuasistaticOptions{};
+  for (const double move : {-0.01, static_cast<double>(NAN), static_cast<double>(INFINITY)}) {
+    o.contact_search_move = move;
+    EXPECT_THROW(o.Validate(), InputError) << move;
+  }
+  o.contact_search_move = 0;  // off
+  EXPECT_NO_THROW(o.Validate());
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);
