@@ -17,16 +17,15 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// A non-owning CHOLMOD view of an Eigen compressed column matrix.
-cholmod_sparse View(const SparseMatrix& a, int stype) {
+// A non-owning CHOLMOD view of compressed columns (sorted, packed, real, int indices).
+cholmod_sparse CscView(size_t n, size_t nnz, const int* outer, const int* inner, const double* values, int stype) {
   cholmod_sparse s{};
-  s.nrow = static_cast<size_t>(a.rows());
-  s.ncol = static_cast<size_t>(a.cols());
-  s.nzmax = static_cast<size_t>(a.nonZeros());
-  s.p = const_cast<int*>(a.outerIndexPtr());
-  s.i = const_cast<int*>(a.innerIndexPtr());
+  s.nrow = s.ncol = n;
+  s.nzmax = nnz;
+  s.p = const_cast<int*>(outer);
+  s.i = const_cast<int*>(inner);
   s.nz = nullptr;
-  s.x = const_cast<double*>(a.valuePtr());
+  s.x = const_cast<double*>(values);
   s.z = nullptr;
   s.stype = stype;
   s.itype = CHOLMOD_INT;
@@ -35,6 +34,12 @@ cholmod_sparse View(const SparseMatrix& a, int stype) {
   s.sorted = 1;
   s.packed = 1;
   return s;
+}
+
+// A non-owning CHOLMOD view of a square Eigen compressed column matrix.
+cholmod_sparse View(const SparseMatrix& a, int stype) {
+  return CscView(static_cast<size_t>(a.cols()), static_cast<size_t>(a.nonZeros()), a.outerIndexPtr(),
+                 a.innerIndexPtr(), a.valuePtr(), stype);
 }
 
 struct Pattern {
@@ -83,19 +88,7 @@ struct Pattern {
   }
   // A CHOLMOD view of this pattern with `values`.
   cholmod_sparse View(const std::vector<double>& values, int stype) const {
-    cholmod_sparse s{};
-    s.nrow = s.ncol = outer.size() - 1;
-    s.nzmax = inner.size();
-    s.p = const_cast<int*>(outer.data());
-    s.i = const_cast<int*>(inner.data());
-    s.x = const_cast<double*>(values.data());
-    s.stype = stype;
-    s.itype = CHOLMOD_INT;
-    s.xtype = CHOLMOD_REAL;
-    s.dtype = CHOLMOD_DOUBLE;
-    s.sorted = 1;
-    s.packed = 1;
-    return s;
+    return CscView(outer.size() - 1, inner.size(), outer.data(), inner.data(), values.data(), stype);
   }
 };
 
