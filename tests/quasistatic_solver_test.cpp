@@ -298,6 +298,13 @@ TEST(Quasistatic, BadOptionsAndDirections) {
   }
   o.contact_search_move = 0;  // off
   EXPECT_NO_THROW(o.Validate());
+  o = QuasistaticOptions{};
+  for (const double eta : {-1e-3, 0.5, static_cast<double>(NAN)}) {
+    o.rebuild_forcing = eta;
+    EXPECT_THROW(o.Validate(), InputError) << eta;
+  }
+  o.rebuild_forcing = 0;  // off
+  EXPECT_NO_THROW(o.Validate());
   const State st = testing::QsLattice(1e4, 1e-4, 4, 4);
   QuasistaticSolver solver(st, Options());
   EXPECT_THROW(solver.FollowStressPath(Vec3::Zero(), 1e-3, {1}), InputError);

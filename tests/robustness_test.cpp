@@ -205,6 +205,7 @@ TEST(StallRelaxation, AStalledSubstepConvergesWhenItsResidualClusterIsRelaxed) {
     QuasistaticOptions o;
     o.stall_relax_sweeps = sweeps;
     o.early_contact_check = 0;  // with it, the contacts of this path join earlier and it does not stall
+    o.rebuild_forcing = 0;      // with the tight solve after rebuilds the path goes elsewhere
     const PathResult p = FollowStressPath(st, dir, 0.03, amplitudes, o);
     std::printf("  stall_relax_sweeps %d: %s; %d relaxations kept, %d Newton iterations, %d sub-steps rejected\n",
                 sweeps, ToString(p.summary.status), p.summary.n_stall_relaxations, p.summary.iterations,

@@ -541,6 +541,34 @@ TEST(MovedContactSearch, SearchesAtEveryIterateGiveTheSameEquilibrium) {
   EXPECT_LT(rel, 1e-4);
 }
 
+// The first Newton system after a rebuild solved tightly (rebuild_forcing): on the test
+// packing's deviatoric step, where a contact forms at a converged iterate (early check off),
+// Newton converges again in fewer iterations than with the loose Eisenstat–Walker term
+// there, to the same equilibrium with the same contacts created.
+TEST(RebuildForcing, TheFirstSystemAfterARebuildIsSolvedTightly) {
+  const State& st = testing::QsPacking();
+  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
+  auto run = [&](double eta) {
+    QuasistaticOptions o;
+    o.rebuild_forcing = eta;
+    o.early_contact_check = 0;
+    const StepResult r = SolveStep(st, control, o);
+    std::printf("  rebuild_forcing %g: %s, %d Newton iterations, %d GMRES iterations, %d contacts created\n", eta,
+                ToString(r.summary.status), r.summary.iterations, r.summary.krylov_iterations, r.summary.n_created);
+    return r;
+  };
+  ASSERT_GT(QuasistaticOptions{}.rebuild_forcing, 0);
+  const StepResult tight = run(QuasistaticOptions{}.rebuild_forcing), loose = run(0);
+  ASSERT_TRUE(tight.summary.ok()) << tight.summary.FullReport();
+  ASSERT_TRUE(loose.summary.ok()) << loose.summary.FullReport();
+  EXPECT_GE(loose.summary.n_created, 1);
+  EXPECT_EQ(tight.summary.n_created, loose.summary.n_created);
+  EXPECT_LT(tight.summary.iterations, loose.summary.iterations);
+  const double rel = (tight.strain - loose.strain).norm() / loose.strain.norm();
+  std::printf("  |deps_tight - deps_loose| / |deps| = %.3e\n", rel);
+  EXPECT_LT(rel, 1e-6);
+}
+
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
 // the error, anything else is unknown (the CLI's --qs-method and the library's qs_method).
 TEST(SubstepMethods, OnlyVariationalIsAccepted) {
@@ -572,6 +600,7 @@ TEST(SubstepMethods, FailedStepRestartsWithFineSubsteps) {
   o.max_status_halvings = 2;
   o.grow_after = 1000;  // the restarted sub-steps keep their length (growth would bring back the failing ones)
   o.restart_substeps = 0;
+  o.rebuild_forcing = 0;  // the rebuild's loose iterations make the quarter fail (a tight solve saves them)
   const StepResult off = SolveStep(st, control, o);
   std::printf("no restart: %s\n", off.summary.BriefReport().c_str());
   EXPECT_FALSE(off.summary.ok());

@@ -146,6 +146,12 @@ struct QuasistaticOptions {
   // searched again at that iterate: pairs that overlap join the system, and so do the
   // rattlers that a disk overlaps (they are then pushed, not passed through). 0: off; ≥ 0.
   double contact_search_move = 0.02;
+  // The forcing term (GMRES's relative tolerance) of the first Newton system after a rebuild
+  // of the contact set (contacts formed, rattlers rejoined): its residual is the new
+  // contacts' forces and the step their elastic response, which a tight solve gets in one
+  // step instead of two or three loose ones. 0: the Eisenstat–Walker term, as elsewhere;
+  // otherwise in (0, 0.1].
+  double rebuild_forcing = 1e-3;
   // Variational: solve a sub-step's frozen-threshold problem only — thresholds s_c = μF_N of
   // the start, kept, no contact joining (the convex problem of docs/quasistatic.md; the
   // cross-check against Ipopt in tests/variational_test.cpp). Not a Coulomb equilibrium.

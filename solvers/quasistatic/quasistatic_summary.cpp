@@ -62,6 +62,8 @@ void QuasistaticOptions::Validate() const {
           Field("early_contact_check", early_contact_check, "must be 0 or >= 1"));
   Require(std::isfinite(contact_search_move) && contact_search_move >= 0,
           Field("contact_search_move", contact_search_move, "must be >= 0"));
+  Require(std::isfinite(rebuild_forcing) && rebuild_forcing >= 0 && rebuild_forcing <= 0.1,
+          Field("rebuild_forcing", rebuild_forcing, "must be in [0, 0.1] (0: off)"));
   Require(stall_relax_sweeps >= 0, Field("stall_relax_sweeps", stall_relax_sweeps, "must be >= 0"));
   Require(std::isfinite(stall_relax_ratio) && stall_relax_ratio > 0 && stall_relax_ratio <= 1,
           Field("stall_relax_ratio", stall_relax_ratio, "must be in (0, 1]"));

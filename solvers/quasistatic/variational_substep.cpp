@@ -807,6 +807,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
   }
   size_t history_from = 0;
   bool early_checked = false;  // early_contact_check done for this system
+  bool after_rebuild = false;  // the next Newton system is the first after a rebuild
   // The iterate of the last contact search (contact_search_move): the start's contacts are
   // those of the reference.
   Eigen::VectorXd x_searched = Eigen::VectorXd::Zero(sys->num_dofs());
@@ -820,6 +821,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     history_from = res.history.size();
     early_checked = false;
     x_searched = x;
+    after_rebuild = true;
   };
   int structural_changes = 0;
   std::optional<State> separated;  // the converged iterate's state, rattlers separated
@@ -916,7 +918,14 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       // rotation is then arbitrary to first order; the shift keeps it at the size of the
       // frozen-threshold step instead of letting GMRES make it large.
       AddShiftInPlace(shift, &jac);
-      const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, &prev_eta), o.max_krylov_iterations,
+      // After a rebuild (contacts formed, rattlers rejoined at a converged iterate) the
+      // residual is the new contacts' forces, local, and the Newton step their elastic
+      // response: solved tightly, it lands near the tolerance in one step.
+      double eta = ForcingTerm(nm.max, prev_residual, o.tol, &prev_eta);
+      if (after_rebuild && o.rebuild_forcing > 0)
+        eta = prev_eta = std::max(o.rebuild_forcing, std::min(0.1, 0.1 * o.tol / nm.max));
+      after_rebuild = false;
+      const KrylovSolve solve{rhs, weights, eta, o.max_krylov_iterations,
                               ls};
       krylov = solve(jac, &d, &gmres_ok);
       if (it == 0) first_krylov = gmres_ok ? krylov : o.max_krylov_iterations;
