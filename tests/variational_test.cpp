@@ -439,29 +439,40 @@ TEST(VariationalFactor, CollectiveShiftGetsPastALatticesSoftMode) {
 // contacts formed, and the early check needs fewer Newton iterations. Newton goes there from
 // 2·10⁻³ to 10⁻⁶ to 2·10⁻¹²: the window of the default (100 × tol) holds no iterate, so the
 // test takes 10⁴ × tol.
-TEST(EarlyContactCheck, FormedContactsJoinBeforeTheTolerance) {
+// The test packing's deviatoric step, where a contact forms (the tests of the contact
+// formation rules): solved with `o`, its counts printed under `label`.
+StepResult FormingContactStep(const QuasistaticOptions& o, const std::string& label) {
   const State& st = testing::QsPacking();
-  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
-  auto run = [&](double early) {
-    QuasistaticOptions o;
-    o.early_contact_check = early;
-    const StepResult r = SolveStep(st, control, o);
-    std::printf("  early_contact_check %g: %s, %d Newton iterations, %d early rebuilds, %d contacts created\n", early,
-                ToString(r.summary.status), r.summary.iterations, r.summary.n_early_rebuilds, r.summary.n_created);
-    return r;
-  };
+  const StepResult r = SolveStep(st, StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01)), o);
+  std::printf("  %s: %s, %d Newton iterations, %d GMRES iterations, %d early rebuilds, %d searches that rebuilt, "
+              "%d contacts created\n",
+              label.c_str(), ToString(r.summary.status), r.summary.iterations, r.summary.krylov_iterations,
+              r.summary.n_early_rebuilds, r.summary.n_moved_searches, r.summary.n_created);
+  EXPECT_TRUE(r.summary.ok()) << r.summary.FullReport();
+  return r;
+}
+
+// Two solutions of that step reach the same equilibrium: the same contacts created (at least
+// one), δε⃗ within `bound` of |δε⃗|.
+void ExpectSameEquilibrium(const StepResult& a, const StepResult& b, double bound) {
+  EXPECT_GE(b.summary.n_created, 1);
+  EXPECT_EQ(a.summary.n_created, b.summary.n_created);
+  const double rel = (a.strain - b.strain).norm() / b.strain.norm();
+  std::printf("  |deps_a - deps_b| / |deps| = %.3e\n", rel);
+  EXPECT_LT(rel, bound);
+}
+
+TEST(EarlyContactCheck, FormedContactsJoinBeforeTheTolerance) {
   ASSERT_GT(QuasistaticOptions{}.early_contact_check, 0);
-  const StepResult with = run(1e4), without = run(0);
-  ASSERT_TRUE(with.summary.ok()) << with.summary.FullReport();
-  ASSERT_TRUE(without.summary.ok()) << without.summary.FullReport();
+  QuasistaticOptions o;
+  o.early_contact_check = 1e4;
+  const StepResult with = FormingContactStep(o, "early_contact_check 1e4");
+  o.early_contact_check = 0;
+  const StepResult without = FormingContactStep(o, "early_contact_check 0");
   EXPECT_GE(with.summary.n_early_rebuilds, 1);
   EXPECT_EQ(without.summary.n_early_rebuilds, 0);
-  EXPECT_GE(without.summary.n_created, 1);
-  EXPECT_EQ(with.summary.n_created, without.summary.n_created);
   EXPECT_LT(with.summary.iterations, without.summary.iterations);
-  const double rel = (with.strain - without.strain).norm() / without.strain.norm();
-  std::printf("  |deps_early - deps_at_tolerance| / |deps| = %.3e\n", rel);
-  EXPECT_LT(rel, 1e-6);
+  ExpectSameEquilibrium(with, without, 1e-6);
 }
 
 // A disk that moves far within a sub-step must not pass through the rattlers, which are
@@ -517,28 +528,15 @@ TEST(MovedContactSearch, ARattlerThatADiskRunsIntoRejoins) {
 // 5·10⁻⁵: the formed contact's tangential spring counts from the iterate where it is
 // found, a few iterations earlier than at the tolerance).
 TEST(MovedContactSearch, SearchesAtEveryIterateGiveTheSameEquilibrium) {
-  const State& st = testing::QsPacking();
-  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
-  auto run = [&](double move) {
-    QuasistaticOptions o;
-    o.contact_search_move = move;
-    o.early_contact_check = 0;
-    const StepResult r = SolveStep(st, control, o);
-    std::printf("  contact_search_move %g: %s, %d Newton iterations, %d searches that rebuilt, %d contacts created\n",
-                move, ToString(r.summary.status), r.summary.iterations, r.summary.n_moved_searches, r.summary.n_created);
-    return r;
-  };
   ASSERT_GT(QuasistaticOptions{}.contact_search_move, 0);
-  const StepResult every = run(1e-9), standard = run(QuasistaticOptions{}.contact_search_move);
-  ASSERT_TRUE(every.summary.ok()) << every.summary.FullReport();
-  ASSERT_TRUE(standard.summary.ok()) << standard.summary.FullReport();
+  QuasistaticOptions o;
+  o.early_contact_check = 0;
+  const StepResult standard = FormingContactStep(o, "contact_search_move 0.02");
+  o.contact_search_move = 1e-9;
+  const StepResult every = FormingContactStep(o, "contact_search_move 1e-9");
   EXPECT_GE(every.summary.n_moved_searches, 1);
   EXPECT_EQ(standard.summary.n_moved_searches, 0);
-  EXPECT_GE(standard.summary.n_created, 1);
-  EXPECT_EQ(every.summary.n_created, standard.summary.n_created);
-  const double rel = (every.strain - standard.strain).norm() / standard.strain.norm();
-  std::printf("  |deps_every - deps_standard| / |deps| = %.3e\n", rel);
-  EXPECT_LT(rel, 1e-4);
+  ExpectSameEquilibrium(every, standard, 1e-4);
 }
 
 // The first Newton system after a rebuild solved tightly (rebuild_forcing): on the test
@@ -546,27 +544,14 @@ TEST(MovedContactSearch, SearchesAtEveryIterateGiveTheSameEquilibrium) {
 // Newton converges again in fewer iterations than with the loose Eisenstat–Walker term
 // there, to the same equilibrium with the same contacts created.
 TEST(RebuildForcing, TheFirstSystemAfterARebuildIsSolvedTightly) {
-  const State& st = testing::QsPacking();
-  const StepControl control = StressStep(StressVec3(st) + Vec3(-0.03, 0.05, 0.01));
-  auto run = [&](double eta) {
-    QuasistaticOptions o;
-    o.rebuild_forcing = eta;
-    o.early_contact_check = 0;
-    const StepResult r = SolveStep(st, control, o);
-    std::printf("  rebuild_forcing %g: %s, %d Newton iterations, %d GMRES iterations, %d contacts created\n", eta,
-                ToString(r.summary.status), r.summary.iterations, r.summary.krylov_iterations, r.summary.n_created);
-    return r;
-  };
   ASSERT_GT(QuasistaticOptions{}.rebuild_forcing, 0);
-  const StepResult tight = run(QuasistaticOptions{}.rebuild_forcing), loose = run(0);
-  ASSERT_TRUE(tight.summary.ok()) << tight.summary.FullReport();
-  ASSERT_TRUE(loose.summary.ok()) << loose.summary.FullReport();
-  EXPECT_GE(loose.summary.n_created, 1);
-  EXPECT_EQ(tight.summary.n_created, loose.summary.n_created);
+  QuasistaticOptions o;
+  o.early_contact_check = 0;
+  const StepResult tight = FormingContactStep(o, "rebuild_forcing 1e-3");
+  o.rebuild_forcing = 0;
+  const StepResult loose = FormingContactStep(o, "rebuild_forcing 0");
   EXPECT_LT(tight.summary.iterations, loose.summary.iterations);
-  const double rel = (tight.strain - loose.strain).norm() / loose.strain.norm();
-  std::printf("  |deps_tight - deps_loose| / |deps| = %.3e\n", rel);
-  EXPECT_LT(rel, 1e-6);
+  ExpectSameEquilibrium(tight, loose, 1e-6);
 }
 
 // "variational" is the only sub-step formulation; the removed semismooth one is named in
