@@ -170,10 +170,11 @@ FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
   FactorInfo info;
   cholmod_sparse view = View(a, -1);
   auto t0 = std::chrono::steady_clock::now();
+  const bool same = m.factor && m.pattern.Matches(a);
   // Pattern reuse: a within the analyzed pattern is factored on it (explicit zeros).
-  const bool within = pattern_reuse_ && m.factor && !m.pattern.Matches(a) && m.pattern.Scatter(a, &m.scattered);
+  const bool within = !same && pattern_reuse_ && m.factor && m.pattern.Scatter(a, &m.scattered);
   if (within) view = m.pattern.View(m.scattered, -1);
-  if (!m.factor || (!within && !m.pattern.Matches(a))) {
+  if (!same && !within) {
     // The union, unless it has grown a tenth beyond a (then a's own pattern, afresh).
     const bool unite = pattern_reuse_ && m.factor && m.pattern.outer.size() == static_cast<size_t>(a.outerSize() + 1) &&
                        static_cast<double>(m.pattern.inner.size()) <= 1.1 * static_cast<double>(a.nonZeros());

@@ -442,6 +442,21 @@ SubstepResult FactorFailure(const ResidualSystem& sys, const FactorInfo& fi, int
   return res;
 }
 
+// The largest translation (d) and rotation (rad) of a disk between x and y (same layout).
+struct Moves {
+  double moved = 0, turned = 0;
+};
+Moves LargestMoves(const ResidualSystem& sys, const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+  Moves m;
+  for (int i = 0; i < sys.reference().NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (const int q = sys.DiskDof(i, c); q >= 0) {
+        double& largest = c == 2 ? m.turned : m.moved;
+        largest = std::max(largest, std::abs(y[q] - x[q]));
+      }
+  return m;
+}
+
 // One Gauss–Seidel sweep of RelaxDisk over `disks` (neighbours and cell held), with the
 // thresholds at *ev (stale ones would move the disks away from the Coulomb equilibrium that
 // the iteration approaches); then the exact evaluation at the new x into *ev. Returns the
@@ -511,18 +526,12 @@ bool RelaxStalledCluster(const ResidualSystem& sys, const ResidualOptions& exact
     local += RelaxSweep(sys, cluster, of_disk, exact, o, y, &ey);
   }
   const double after = Measure(sys, ey, pressure).max;
-  double moved = 0, turned = 0;  // the largest translation (d) and rotation (rad)
-  for (int i = 0; i < sys.reference().NumDisks(); ++i)
-    for (int c = 0; c < 3; ++c)
-      if (const int q = sys.DiskDof(i, c); q >= 0) {
-        double& largest = c == 2 ? turned : moved;
-        largest = std::max(largest, std::abs(y[q] - x[q]));
-      }
+  const Moves m = LargestMoves(sys, x, y);
   // As the global line search bounds a step (every dof, rotations in radians).
-  const bool kept = after <= 0.5 * max_residual && std::max(moved, turned) <= o.max_displacement;
+  const bool kept = after <= 0.5 * max_residual && std::max(m.moved, m.turned) <= o.max_displacement;
   if (o.verbosity >= 2)
     std::fprintf(stderr, "      stalled: %d cluster sweeps (%d local iterations), residual %.3e -> %.3e, moved %.3e, turned %.3e: %s\n",
-                 sweeps, local, max_residual, after, moved, turned, kept ? "kept" : "discarded");
+                 sweeps, local, max_residual, after, m.moved, m.turned, kept ? "kept" : "discarded");
   if (!kept) return false;
   x = std::move(y);
   *ev = std::move(ey);
@@ -566,9 +575,13 @@ void TraceDiskContacts(const ResidualSystem& sys, const Evaluation& ev, const st
 
 // Inexact Newton forcing term (Eisenstat–Walker, choice 2): η = 0.9·(|r_k|/|r_k−1|)²,
 // safeguarded, in [0.1·tol/|r|, 0.1] — no more accuracy than the last step to tol needs.
-double ForcingTerm(double residual, double prev_residual, double tol, double* prev_eta) {
+// `fixed` > 0 replaces the Eisenstat–Walker term (rebuild_forcing, the first system after a
+// rebuild); the floor still applies.
+double ForcingTerm(double residual, double prev_residual, double tol, double fixed, double* prev_eta) {
   double eta = 0.1;
-  if (prev_residual > 0) {
+  if (fixed > 0) {
+    eta = fixed;
+  } else if (prev_residual > 0) {
     eta = 0.9 * std::pow(residual / prev_residual, 2);
     if (0.9 * *prev_eta * *prev_eta > 0.1) eta = std::max(eta, 0.9 * *prev_eta * *prev_eta);
     eta = std::min(eta, 0.1);
@@ -682,6 +695,23 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
 // separated when it was computed (empty otherwise), for the sub-step's result.
 enum class AtTolerance { kConverged, kRebuilt, kFailed };
 constexpr int kMaxStructuralChanges = 50;  // rebuilds per sub-step (CheckAtTolerance, EarlyContactCheck)
+
+// A structural change: the rattlers `join` rejoin and the system is rebuilt with the contacts
+// found (`rebuild` replaces *sys and maps x), then once more with the contacts the rejoined
+// disks make.
+template <class Rebuild>
+void RebuildJoining(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x, const std::vector<int>& join,
+                    int min_contacts, Builder& builder, int* structural_changes, SubstepResult* res,
+                    Rebuild&& rebuild) {
+  ++*structural_changes;
+  res->rejoined += static_cast<int>(join.size());
+  rebuild(join);
+  if (!join.empty()) {
+    std::vector<int> ignored;
+    if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
+  }
+}
+
 template <class Rebuild>
 AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const Eigen::VectorXd& x,
                              const ResidualOptions& exact, const QuasistaticOptions& o, int min_contacts, double residual,
@@ -703,16 +733,10 @@ AtTolerance CheckAtTolerance(const std::unique_ptr<ResidualSystem>& sys, const E
     return AtTolerance::kFailed;
   }
   if ((added == 0 && join.empty()) || *structural_changes >= kMaxStructuralChanges) return AtTolerance::kConverged;
-  ++*structural_changes;
   if (o.verbosity >= 2)
     std::fprintf(stderr, "    structural change at residual %.3e: %d contacts formed, %zu disks rejoin%s%s\n", residual,
                  added, join.size(), join.empty() ? "" : ", the first ", join.empty() ? "" : std::to_string(join[0]).c_str());
-  res->rejoined += static_cast<int>(join.size());
-  rebuild(join);
-  if (!join.empty()) {  // the contacts the rejoined disks make
-    std::vector<int> ignored;
-    if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
-  }
+  RebuildJoining(sys, x, join, min_contacts, builder, structural_changes, res, rebuild);
   return AtTolerance::kRebuilt;
 }
 
@@ -736,15 +760,6 @@ bool EarlyContactCheck(const ResidualSystem& sys, const Eigen::VectorXd& x, cons
   return true;
 }
 
-// The largest translation of a disk between y and x (same layout), d.
-double LargestMove(const ResidualSystem& sys, const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
-  double moved = 0;
-  for (int i = 0; i < sys.reference().NumDisks(); ++i)
-    for (int c = 0; c < 2; ++c)
-      if (const int q = sys.DiskDof(i, c); q >= 0) moved = std::max(moved, std::abs(x[q] - y[q]));
-  return moved;
-}
-
 // The contact search of an iterate at which some disk has moved by more than
 // contact_search_move since the last search: the pairs that overlap join the system, and so
 // do the rattlers that a disk overlaps by more than kDeepOverlap of that move (`rebuild`, then
@@ -760,17 +775,11 @@ bool MovedContactSearch(const std::unique_ptr<ResidualSystem>& sys, const Eigen:
   const int added = AddFormedContacts(*sys, x, builder, &join, min_contacts, kDeepOverlap * o.contact_search_move);
   if (!o.remove_rattlers) join.clear();
   if (added == 0 && join.empty()) return false;
-  ++*structural_changes;
   ++res->moved_searches;
-  res->rejoined += static_cast<int>(join.size());
   if (o.verbosity >= 2)
     std::fprintf(stderr, "    contact search after a move beyond %.3g d: %d contacts formed, %zu rattlers rejoin\n",
                  o.contact_search_move, added, join.size());
-  rebuild(join);  // replaces *sys and maps x
-  if (!join.empty()) {
-    std::vector<int> ignored;
-    if (AddFormedContacts(*sys, x, builder, &ignored, min_contacts) > 0) rebuild({});
-  }
+  RebuildJoining(sys, x, join, min_contacts, builder, structural_changes, res, rebuild);
   return true;
 }
 
@@ -921,12 +930,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       // After a rebuild (contacts formed, rattlers rejoined at a converged iterate) the
       // residual is the new contacts' forces, local, and the Newton step their elastic
       // response: solved tightly, it lands near the tolerance in one step.
-      double eta = ForcingTerm(nm.max, prev_residual, o.tol, &prev_eta);
-      if (after_rebuild && o.rebuild_forcing > 0)
-        eta = prev_eta = std::max(o.rebuild_forcing, std::min(0.1, 0.1 * o.tol / nm.max));
+      const double fixed = after_rebuild ? o.rebuild_forcing : 0.0;
       after_rebuild = false;
-      const KrylovSolve solve{rhs, weights, eta, o.max_krylov_iterations,
-                              ls};
+      const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, fixed, &prev_eta),
+                              o.max_krylov_iterations, ls};
       krylov = solve(jac, &d, &gmres_ok);
       if (it == 0) first_krylov = gmres_ok ? krylov : o.max_krylov_iterations;
       if (!gmres_ok && reuse) {
@@ -1018,7 +1025,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     x += lsr.step * d;
     if (!weak.empty() && o.relax_floor > 0) RelaxWeakDisks(*sys, weak, exact, o, x, &ev, ls);
     if (o.contact_search_move > 0 && !o.frozen_thresholds && structural_changes < kMaxStructuralChanges &&
-        LargestMove(*sys, x, x_searched) > o.contact_search_move) {
+        LargestMoves(*sys, x, x_searched).moved > o.contact_search_move) {
       // x_searched = x: by the rebuild, or here when nothing was found.
       if (!MovedContactSearch(sys, x, o, min_contacts, builder, &structural_changes, &res, rebuild)) x_searched = x;
     }

@@ -228,12 +228,15 @@ ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bo
       // came first while the semismooth sub-step crawled through such polishes near a stress
       // peak; the variational one polishes the biaxial stops directly, in a tenth of the
       // relaxation's time (docs/performance.md, eleventh session).
-      QuasistaticOptions direct = q;
-      direct.max_substeps = std::max(1, options.polish_substeps);
-      direct.restart_substeps = 0;
+      const bool try_direct = options.polish_substeps > 0;
       StepResult p;
-      if (options.polish_substeps > 0) p = Polish(s0, direct);
-      if (options.polish_substeps > 0 && p.summary.ok()) {
+      if (try_direct) {
+        QuasistaticOptions direct = q;
+        direct.max_substeps = options.polish_substeps;
+        direct.restart_substeps = 0;
+        p = Polish(s0, direct);
+      }
+      if (try_direct && p.summary.ok()) {
         s0 = p.state;
         how = "by the quasistatic solver (" + std::to_string(p.summary.iterations) + " Newton iterations)";
       } else {
@@ -243,9 +246,8 @@ ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bo
         const double relaxed_residual = ComputeResiduals(relaxed, FindRattlers(relaxed)).Max();
         const bool keep = a.ok() || relaxed_residual < r0.Max();
         if (keep) s0 = std::move(relaxed);
-        how = (options.polish_substeps > 0
-                   ? "the quasistatic polish of the input failed (" + p.summary.BriefReport() + "); "
-                   : std::string()) +
+        how = (try_direct ? "the quasistatic polish of the input failed (" + p.summary.BriefReport() + "); "
+                          : std::string()) +
               (keep ? "relaxed by the DEM to " + Format("%.3g", relaxed_residual) + " (" + std::to_string(a.steps) +
                           " steps)"
                     : std::string("the DEM relaxation discarded (it did not lower the residual)"));
