@@ -168,12 +168,12 @@ FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
   Impl& m = *impl_;
   m.valid = false;
   FactorInfo info;
-  cholmod_sparse view = View(a, -1);
+  cholmod_sparse view = View(a, 1);
   auto t0 = std::chrono::steady_clock::now();
   const bool same = m.factor && m.pattern.Matches(a);
   // Pattern reuse: a within the analyzed pattern is factored on it (explicit zeros).
   const bool within = !same && pattern_reuse_ && m.factor && m.pattern.Scatter(a, &m.scattered);
-  if (within) view = m.pattern.View(m.scattered, -1);
+  if (within) view = m.pattern.View(m.scattered, 1);
   if (!same && !within) {
     // The union, unless it has grown a tenth beyond a (then a's own pattern, afresh).
     const bool unite = pattern_reuse_ && m.factor && m.pattern.outer.size() == static_cast<size_t>(a.outerSize() + 1) &&
@@ -182,7 +182,7 @@ FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
     if (unite) {
       m.pattern.Unite(a);
       if (!m.pattern.Scatter(a, &m.scattered)) return BadInput("CholeskySolver: pattern union failed");
-      view = m.pattern.View(m.scattered, -1);
+      view = m.pattern.View(m.scattered, 1);
     } else {
       m.pattern.Store(a);
     }

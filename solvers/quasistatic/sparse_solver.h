@@ -38,8 +38,9 @@ struct FactorInfo {
   bool ok() const { return status == FactorStatus::kOk; }
 };
 
-// CHOLMOD supernodal Cholesky. The matrix must be square and symmetric; only its lower
-// triangle is read (store both triangles or the lower one).
+// CHOLMOD supernodal Cholesky. The matrix must be square and symmetric; only its upper
+// triangle is read (store both triangles or the upper one): CHOLMOD then forms the permuted
+// lower triangle it factors in one transpose, where the lower one takes two.
 class CholeskySolver {
  public:
   // Fill-reducing ordering of the symbolic analysis. kDefault is CHOLMOD's choice (AMD, then
