@@ -248,6 +248,31 @@ TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
   EXPECT_GT(nonzero, 3 * st.NumDisks());
 }
 
+// ResidualOptions::fixed_pattern: the Jacobian assembled into the cached pattern (each
+// contact's 81 slots computed from its disks' neighbour ranks) equals the one assembled from
+// triplets, entry by entry, with a disk whose translation is pinned (fewer dofs).
+TEST(Residual, FixedPatternJacobianEqualsTheTripletAssembly) {
+  StepLoad load;
+  load.stress_target = Vec3(1.0, 0.9, -0.2);
+  const auto driven = DrivenGas(load);
+  const ResidualSystem& sys = *driven;
+  int missing = 0;
+  for (int i = 0; i < sys.reference().NumDisks(); ++i)
+    for (int c = 0; c < 3; ++c) missing += !sys.rattler()[i] && sys.DiskDof(i, c) < 0;
+  EXPECT_GT(missing, 0);
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 11);
+  ResidualOptions triplets, fixed;
+  fixed.fixed_pattern = true;
+  Evaluation ev;
+  SparseMatrix a, b;
+  sys.Evaluate(x, triplets, &ev, &a);
+  sys.Evaluate(x, fixed, &ev, &b);
+  const Eigen::MatrixXd da(a), db(b);
+  EXPECT_GT(b.nonZeros(), a.nonZeros());  // the fixed pattern stores zeros explicitly
+  EXPECT_LE((da - db).cwiseAbs().maxCoeff(), 1e-14 * da.cwiseAbs().maxCoeff());
+  EXPECT_GT(da.cwiseAbs().maxCoeff(), 0.0);
+}
+
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   // The same driven configuration as the sliding test.
   StepLoad load;

@@ -202,16 +202,50 @@ const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
     const int* hi = inner.data() + outer[column + 1];
     return static_cast<int>(std::lower_bound(lo, hi, row) - inner.data());
   };
-  auto dofs_of = [&](const ResidualContact& c) {
-    return std::array<int, 9>{DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
-                              DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
+  // A contact's slots without searching each of its 81 entries: in the columns of disk e, the
+  // rows of a neighbour d start at rows_before[e][rank of d among e's neighbours], d's dofs in
+  // component order (dof_rank), then the strain dofs (strain_rank, after every neighbour).
+  std::vector<std::vector<int>> rows_before(n_disks);
+  for (int i = 0; i < n_disks; ++i) {
+    rows_before[i].assign(neighbours[i].size() + 1, 0);
+    for (size_t t = 0; t < neighbours[i].size(); ++t) {
+      rows_before[i][t + 1] = rows_before[i][t];
+      for (int c = 0; c < 3; ++c) rows_before[i][t + 1] += DiskDof(neighbours[i][t], c) >= 0;
+    }
+  }
+  std::array<int, 3> strain_rank{-1, -1, -1};
+  for (int a = 0, r = 0; a < 3; ++a)
+    if (strain_dof_[a] >= 0) strain_rank[a] = r++;
+  auto rank_of = [&](int e, int d) {
+    const auto& nb = neighbours[e];
+    return static_cast<int>(std::lower_bound(nb.begin(), nb.end(), d) - nb.begin());
   };
   pat->slots.assign(contacts_.size() * 81, -1);
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
-    const auto dofs = dofs_of(contacts_[ci]);
-    for (int q = 0; q < 9; ++q)
-      for (int s = 0; s < 9; ++s)
-        if (dofs[q] >= 0 && dofs[s] >= 0) pat->slots[81 * ci + 9 * q + s] = slot(dofs[q], dofs[s]);
+    const ResidualContact& ct = contacts_[ci];
+    const int disk[2] = {ct.i, ct.j};
+    // rows_before of disk d within the columns of disk e (both of the contact)
+    int before[2][2];
+    for (int e = 0; e < 2; ++e)
+      for (int d = 0; d < 2; ++d) before[e][d] = rows_before[disk[e]][rank_of(disk[e], disk[d])];
+    int* out = &pat->slots[81 * ci];
+    for (int q = 0; q < 9; ++q) {
+      const int row = q < 6 ? DiskDof(disk[q / 3], q % 3) : strain_dof_[q - 6];
+      if (row < 0) continue;
+      for (int s = 0; s < 9; ++s) {
+        const int column = s < 6 ? DiskDof(disk[s / 3], s % 3) : strain_dof_[s - 6];
+        if (column < 0) continue;
+        if (s >= 6) {
+          out[9 * q + s] = slot(row, column);
+        } else if (q >= 6) {
+          out[9 * q + s] = outer[column] + rows_before[disk[s / 3]].back() + strain_rank[q - 6];
+        } else {
+          int dof_rank = 0;
+          for (int c = 0; c < q % 3; ++c) dof_rank += DiskDof(disk[q / 3], c) >= 0;
+          out[9 * q + s] = outer[column] + before[s / 3][q / 3] + dof_rank;
+        }
+      }
+    }
   }
   pat->strain_slots.fill(-1);
   for (int a = 0; a < 3; ++a)
