@@ -65,6 +65,17 @@ std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, 
 // eigenvectors only (a disk whose rotation is free keeps its translational stiffness).
 // `weak` receives the disks with a mode of curvature below `weak_floor` that carries a
 // residual above `force` (a mode with none, e.g. every rotation when μ = 0, is harmless).
+// Whether the symmetric 3×3 b − t·I is positive definite (its LDLᵀ pivots all positive).
+bool ClearsFloor(const Eigen::Matrix3d& b, double t) {
+  const double d0 = b(0, 0) - t;
+  if (!(d0 > 0)) return false;
+  const double l1 = b(1, 0) / d0, l2 = b(2, 0) / d0;
+  const double d1 = b(1, 1) - t - l1 * b(1, 0);
+  if (!(d1 > 0)) return false;
+  const double m21 = b(2, 1) - l2 * b(1, 0);
+  return b(2, 2) - t - l2 * b(2, 0) - m21 * m21 / d1 > 0;
+}
+
 struct Shift {
   std::vector<Eigen::Triplet<double>> entries;  // (dof, dof, value), symmetric
   int disks = 0;
@@ -94,6 +105,9 @@ Shift DiskShifts(const ResidualSystem& sys, const std::vector<Eigen::Matrix3d>& 
       for (int q = 0; q < nd; ++q) b(p, q) = blocks[i](comp[p], comp[q]) / (scale[p] * scale[q]);
     }
     for (int p = nd; p < 3; ++p) b(p, p) = 1;  // padding
+    // Most blocks are stiff: those whose every eigenvalue clears both floors (with a margin
+    // far above the eigensolver's rounding) need no eigenvectors.
+    if (ClearsFloor(b, std::max(floor, weak_floor) + 1e-10 * b.trace())) continue;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
     es.computeDirect(b, Eigen::ComputeEigenvectors);
     Eigen::Matrix3d add = Eigen::Matrix3d::Zero();
