@@ -273,6 +273,77 @@ TEST(Residual, FixedPatternJacobianEqualsTheTripletAssembly) {
   EXPECT_GT(da.cwiseAbs().maxCoeff(), 0.0);
 }
 
+// ResidualOptions::sym_disk_blocks and AddDiskBlocks, as the variational sub-step uses them
+// when it keeps its factor: the frozen-threshold Hessian's disk blocks are the symmetric part of
+// the exact tangent's wherever the elements agree (a closed contact that sticks at x, or slides
+// with the stiff side in both masks), plus the other contacts evaluated alone. Taking every
+// contact from the tangent would be wrong: a sliding contact's tangent carries ±μ dF_N.
+TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
+  StepLoad load;
+  load.stress_target = Vec3(1.0, 0.9, -0.2);
+  const auto driven = DrivenGas(load);
+  const ResidualSystem& sys = *driven;
+  const State& st = sys.reference();
+  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 7);
+  ResidualOptions exact;
+  exact.fixed_pattern = true;
+  Evaluation ev;
+  sys.Evaluate(x, exact, &ev);
+  ASSERT_GT(ev.n_sliding, 50);
+  const size_t nc = ev.contacts.size();
+  std::vector<double> thresholds(nc);
+  for (size_t k = 0; k < nc; ++k) thresholds[k] = ev.contacts[k].active ? st.params.mu * ev.contacts[k].fn : 0.0;
+  std::vector<char> frozen_mask(nc, 0), exact_mask(nc, 0);
+  for (size_t k = 0; k < nc; k += 5) frozen_mask[k] = 1;
+  for (size_t k = 0; k < nc; k += 3) exact_mask[k] = 1;
+  std::vector<char> same(nc), all(nc, 1);
+  int sliding_same = 0;
+  for (size_t k = 0; k < nc; ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    same[k] = ce.active && (!ce.sliding || (frozen_mask[k] && exact_mask[k]));
+    sliding_same += same[k] && ce.sliding;
+  }
+  EXPECT_GT(sliding_same, 0);  // the stiff side in both masks is exercised
+  ResidualOptions frozen = exact;
+  frozen.thresholds = &thresholds;
+  frozen.symmetric = true;
+  frozen.stick_tangent = &frozen_mask;
+  std::vector<Eigen::Matrix3d> reference;
+  frozen.disk_blocks = &reference;
+  SparseMatrix h;
+  sys.Evaluate(x, frozen, &ev, &h);
+  frozen.disk_blocks = nullptr;
+
+  ResidualOptions tangent = exact;
+  tangent.stick_tangent = &exact_mask;
+  auto tangent_blocks = [&](const std::vector<char>& which) {
+    std::vector<Eigen::Matrix3d> blocks;
+    ResidualOptions t = tangent;
+    t.sym_disk_blocks = &blocks;
+    t.sym_block_contacts = &which;
+    SparseMatrix jac;
+    Evaluation e;
+    sys.Evaluate(x, t, &e, &jac);
+    return blocks;
+  };
+  std::vector<Eigen::Matrix3d> blocks = tangent_blocks(same);
+  std::vector<char> rest(nc);
+  for (size_t k = 0; k < nc; ++k) rest[k] = !same[k];
+  sys.AddDiskBlocks(x, frozen, rest, &blocks);
+  const std::vector<Eigen::Matrix3d> wrong = tangent_blocks(all);
+  double worst = 0, worst_wrong = 0;
+  for (int i = 0; i < st.NumDisks(); ++i) {
+    const double scale = std::max(reference[i].norm(), 1e-300);
+    worst = std::max(worst, (blocks[i] - reference[i]).norm() / scale);
+    worst_wrong = std::max(worst_wrong, (wrong[i] - reference[i]).norm() / scale);
+  }
+  std::printf("  blocks from the tangent: worst relative difference %.2e (every contact from it: %.2e)\n", worst,
+              worst_wrong);
+  EXPECT_LT(worst, 1e-13);
+  EXPECT_GT(worst_wrong, 1e-3);
+  EXPECT_THROW(sys.AddDiskBlocks(x, frozen, std::vector<char>(nc + 1, 1), &blocks), InputError);
+}
+
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   // The same driven configuration as the sliding test.
   StepLoad load;

@@ -256,6 +256,36 @@ const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
   return *pattern_;
 }
 
+namespace {
+// A contact's share of the disk diagonal blocks (ResidualOptions::disk_blocks): the entries
+// of its block between dofs of one disk; of the block's symmetric part if `symmetrize`.
+void AddContactDiskBlocks(const ResidualContact& c, const int (&dofs)[9], const Eigen::Matrix<double, 9, 9>& block,
+                          bool symmetrize, std::vector<Eigen::Matrix3d>* blocks) {
+  const int disk[6] = {c.i, c.i, c.i, c.j, c.j, c.j};
+  for (int q = 0; q < 6; ++q)
+    for (int s = 0; s < 6; ++s)
+      if (dofs[q] >= 0 && dofs[s] >= 0 && disk[q] == disk[s])
+        (*blocks)[disk[q]](q % 3, s % 3) += symmetrize ? 0.5 * (block(q, s) + block(s, q)) : block(q, s);
+}
+}  // namespace
+
+void ResidualSystem::AddDiskBlocks(const Eigen::VectorXd& x, const ResidualOptions& options,
+                                   const std::vector<char>& which, std::vector<Eigen::Matrix3d>* blocks) const {
+  Require(which.size() == contacts_.size() && blocks->size() == static_cast<size_t>(reference_.NumDisks()),
+          "ResidualSystem::AddDiskBlocks: sizes do not match the system");
+  const Vec3 e = Strain(x);
+  ContactTerms t;
+  for (size_t ci = 0; ci < contacts_.size(); ++ci) {
+    if (!which[ci]) continue;
+    const ResidualContact& c = contacts_[ci];
+    EvaluateContact(ci, Motion(x, c.i), Motion(x, c.j), e, options, true, &t);
+    if (!t.carries) continue;
+    const int dofs[9] = {DiskDof(c.i, 0), DiskDof(c.i, 1), DiskDof(c.i, 2), DiskDof(c.j, 0), DiskDof(c.j, 1),
+                         DiskDof(c.j, 2), -1, -1, -1};
+    AddContactDiskBlocks(c, dofs, t.block, false, blocks);
+  }
+}
+
 void ResidualSystem::EvaluateContact(size_t ci, const DiskMotion& mi, const DiskMotion& mj, const Vec3& e,
                                      const ResidualOptions& options, bool jacobian, ContactTerms* out) const {
   const Parameters& p = reference_.params;
@@ -393,6 +423,11 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   std::vector<Eigen::Triplet<double>> triplets;
   if (jacobian && !fixed) triplets.reserve(contacts_.size() * 81 + 9);
   if (options.disk_blocks) options.disk_blocks->assign(reference_.NumDisks(), Eigen::Matrix3d::Zero());
+  if (options.sym_disk_blocks) {
+    Require(options.sym_block_contacts && options.sym_block_contacts->size() == contacts_.size(),
+            "ResidualSystem::Evaluate: sym_block_contacts does not match the contacts");
+    options.sym_disk_blocks->assign(reference_.NumDisks(), Eigen::Matrix3d::Zero());
+  }
   const bool blocks = jacobian != nullptr || options.disk_blocks != nullptr;
 
   ContactTerms t;
@@ -409,13 +444,10 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
                          DiskDof(c.j, 2), strain_dof_[0], strain_dof_[1], strain_dof_[2]};
     for (int q = 0; q < 9; ++q)
       if (dofs[q] >= 0) out->residual[dofs[q]] += t.rows[q];
-    if (options.disk_blocks) {
-      const int disk[6] = {c.i, c.i, c.i, c.j, c.j, c.j};
-      for (int q = 0; q < 6; ++q)
-        for (int s = 0; s < 6; ++s)
-          if (dofs[q] >= 0 && dofs[s] >= 0 && disk[q] == disk[s]) (*options.disk_blocks)[disk[q]](q % 3, s % 3) += t.block(q, s);
-    }
+    if (options.disk_blocks) AddContactDiskBlocks(c, dofs, t.block, false, options.disk_blocks);
     if (!jacobian) continue;
+    if (options.sym_disk_blocks && (*options.sym_block_contacts)[ci])
+      AddContactDiskBlocks(c, dofs, t.block, true, options.sym_disk_blocks);
     const Mat99& jl = t.block;
     if (fixed) {
       const int* slots = &pat->slots[81 * ci];

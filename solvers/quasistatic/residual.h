@@ -71,6 +71,12 @@ struct ResidualOptions {
   // (components x, y, θ; zero for dofs the disk does not have), summed in the same order as
   // the Jacobian's entries (so equal to them to the bit), with or without the Jacobian itself.
   std::vector<Eigen::Matrix3d>* disk_blocks = nullptr;
+  // Optional, with a Jacobian: per disk, the diagonal blocks of the symmetric part of the
+  // blocks of the contacts where sym_block_contacts[k] is 1 (both per contact of the system).
+  // The variational sub-step takes its frozen-threshold Hessian's blocks from the tangent's
+  // evaluation this way wherever the two contact elements are equal (AddDiskBlocks the rest).
+  std::vector<Eigen::Matrix3d>* sym_disk_blocks = nullptr;
+  const std::vector<char>* sym_block_contacts = nullptr;
 };
 
 // The load of one step, per 3-vector component (11, 22, 12).
@@ -175,6 +181,11 @@ class ResidualSystem {
   void EvaluateContact(size_t ci, const DiskMotion& mi, const DiskMotion& mj, const Vec3& strain,
                        const ResidualOptions& options, bool jacobian, ContactTerms* out) const;
   DiskMotion Motion(const Eigen::VectorXd& x, int i) const { return {Displacement(x, i), Rotation(x, i)}; }
+
+  // Adds into (*blocks)[i] (one per disk of the reference) the disk diagonal blocks of the
+  // contacts where which[k] is 1, evaluated with `options` (as ResidualOptions::disk_blocks).
+  void AddDiskBlocks(const Eigen::VectorXd& x, const ResidualOptions& options, const std::vector<char>& which,
+                     std::vector<Eigen::Matrix3d>* blocks) const;
 
   // r(x) and optionally J(x) (num_dofs × num_dofs, compressed).
   void Evaluate(const Eigen::VectorXd& x, const ResidualOptions& options, Evaluation* out,

@@ -414,6 +414,20 @@ bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std
   return changes <= max_changes;
 }
 
+// The contacts whose element of the frozen-threshold Hessian at x is the symmetric part of the
+// exact tangent's (ev: the evaluation at x; masks: the kinks on their stiff side in each): a
+// closed contact that sticks, or slides with the stiff side in both. The thresholds μF_N(x) of
+// the Hessian give the sticking decision of the exact return mapping at x.
+std::vector<char> FrozenBlockContacts(const Evaluation& ev, const std::vector<char>& frozen_mask,
+                                      const std::vector<char>& exact_mask) {
+  std::vector<char> same(ev.contacts.size());
+  for (size_t k = 0; k < same.size(); ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    same[k] = ce.active && (!ce.sliding || (frozen_mask[k] && exact_mask[k]));
+  }
+  return same;
+}
+
 // The frozen-threshold direction (H + Λ)⁻¹(−r) by the kept factor: GMRES's first
 // preconditioned vector when GMRES ran (`from_gmres`), else one solve; empty if that fails.
 Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::VectorXd& rhs, bool from_gmres) {
@@ -425,16 +439,29 @@ Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::Vecto
 
 // The frozen-threshold Hessian at x: its disks' diagonal blocks always, H itself into *h when
 // h is given (only when it is to be factored), the evaluation into *eh; and the shift Λ the
-// blocks give (DiskShifts; the weak disks into *weak).
+// blocks give (DiskShifts; the weak disks into *weak). Without h, the blocks are those of the
+// tangent's evaluation (`tangent`: FrozenBlockContacts' contacts, symmetrized) plus those of the
+// other contacts, evaluated alone (*tangent is consumed); *eh is then not filled.
+struct TangentBlocks {
+  std::vector<Eigen::Matrix3d> blocks;
+  std::vector<char> contacts;  // FrozenBlockContacts
+};
 Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& frozen,
                     const Eigen::VectorXd& residual, const QuasistaticOptions& o, int collective_level,
-                    VariationalSolvers& ls, Evaluation* eh, SparseMatrix* h, std::vector<int>* weak) {
+                    VariationalSolvers& ls, TangentBlocks* tangent, Evaluation* eh, SparseMatrix* h,
+                    std::vector<int>* weak) {
   std::vector<Eigen::Matrix3d> blocks;
   {
     CpuTimer timer(&ls.cpu_assemble);
-    ResidualOptions with_blocks = frozen;
-    with_blocks.disk_blocks = &blocks;
-    sys.Evaluate(x, with_blocks, eh, h);
+    if (h) {
+      ResidualOptions with_blocks = frozen;
+      with_blocks.disk_blocks = &blocks;
+      sys.Evaluate(x, with_blocks, eh, h);
+    } else {
+      blocks = std::move(tangent->blocks);
+      for (char& c : tangent->contacts) c = !c;
+      sys.AddDiskBlocks(x, frozen, tangent->contacts, &blocks);
+    }
   }
   Shift shift = DiskShifts(sys, blocks, residual, o.shift_floor, o.relax_floor,
                            10 * o.tol * sys.reference().params.pressure, weak);
@@ -692,7 +719,7 @@ void StiffenFrozenKinks(const ResidualSystem& sys, std::uint64_t system_id, cons
     if (o.verbosity >= 2) std::fprintf(stderr, "      kink consistency: %d contacts to the stiff side\n", flipped);
     if (flipped == 0) break;
     std::vector<int> ignored;
-    *shift = FrozenHessian(sys, x, frozen, ev.residual, o, collective_level, ls, eh, h, &ignored);
+    *shift = FrozenHessian(sys, x, frozen, ev.residual, o, collective_level, ls, nullptr, eh, h, &ignored);
     *fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
     ls.force_refactor = true;  // the kept factor is not the one of the next iteration's elements
     Eigen::MatrixXd out;
@@ -906,10 +933,16 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     ResidualOptions tangent = exact;
     tangent.stick_tangent = &exact_mask;
     Evaluation eh;
+    TangentBlocks tangent_blocks;
+    tangent_blocks.contacts = FrozenBlockContacts(ev, mask, exact_mask);
+    tangent.sym_disk_blocks = &tangent_blocks.blocks;
+    tangent.sym_block_contacts = &tangent_blocks.contacts;
     {
       CpuTimer timer(&ls.cpu_assemble);
       sys->Evaluate(x, tangent, &eh, &jac);
     }
+    tangent.sym_disk_blocks = nullptr;
+    tangent.sym_block_contacts = nullptr;
     // The element of each contact in H: a factor of the same system with few changes is kept.
     std::vector<signed char> elements(eh.contacts.size());
     for (size_t k = 0; k < elements.size(); ++k) {
@@ -920,7 +953,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
     std::vector<int> weak;
     Evaluation eh_frozen;
-    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, collective_level, ls, &eh_frozen,
+    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, collective_level, ls, &tangent_blocks, &eh_frozen,
                                 reuse ? nullptr : &h, &weak);
     const int shifted = shift.disks;
     FactorInfo fi;
