@@ -42,32 +42,38 @@ void MergeSlips(std::vector<ContactSlip>& total, const std::vector<ContactSlip>&
   }
 }
 
-// Force-carrying contacts of `a` without a counterpart in `b` (same pair, normal within ~25°).
-// The pairs of `b` sorted (a pair may carry two contacts in a small periodic cell).
-int Unmatched(const State& a, const State& b) {
+// The force-carrying contacts of a state by disk pair, with their normals, sorted by pair (a
+// pair may carry two contacts in a small periodic cell): computed once per state when its
+// contacts are matched against several others.
+class ContactNormals {
+ public:
+  explicit ContactNormals(const State& s) {
+    v_.reserve(s.contacts.size());
+    for (const Contact& c : s.contacts)
+      if (c.fn > 0) v_.push_back({{c.i, c.j}, s.Branch(c).normalized()});
+    std::sort(v_.begin(), v_.end(), ByPair);
+  }
+  // The contacts of this state without a counterpart in `b` (same pair, normal within ~25°).
+  int UnmatchedIn(const ContactNormals& b) const {
+    int count = 0;
+    auto it = b.v_.begin();
+    for (const Keyed& c : v_) {
+      while (it != b.v_.end() && it->pair < c.pair) ++it;
+      bool found = false;
+      for (auto jt = it; jt != b.v_.end() && jt->pair == c.pair && !found; ++jt) found = jt->normal.dot(c.normal) > 0.9;
+      count += !found;
+    }
+    return count;
+  }
+
+ private:
   struct Keyed {
     std::pair<int, int> pair;
     Vec2 normal;
   };
-  std::vector<Keyed> normals;
-  normals.reserve(b.contacts.size());
-  for (const Contact& c : b.contacts)
-    if (c.fn > 0) normals.push_back({{c.i, c.j}, b.Branch(c).normalized()});
-  const auto by_pair = [](const Keyed& x, const Keyed& y) { return x.pair < y.pair; };
-  std::sort(normals.begin(), normals.end(), by_pair);
-  int count = 0;
-  for (const Contact& c : a.contacts) {
-    if (c.fn <= 0) continue;
-    const Vec2 n = a.Branch(c).normalized();
-    bool found = false;
-    const Keyed key{{c.i, c.j}, Vec2::Zero()};
-    for (auto it = std::lower_bound(normals.begin(), normals.end(), key, by_pair);
-         it != normals.end() && it->pair == key.pair && !found; ++it)
-      found = it->normal.dot(n) > 0.9;
-    count += !found;
-  }
-  return count;
-}
+  static bool ByPair(const Keyed& x, const Keyed& y) { return x.pair < y.pair; }
+  std::vector<Keyed> v_;
+};
 
 void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_point t0) {
   StepSummary& s = r.summary;
@@ -78,8 +84,9 @@ void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_p
     s.residuals = ComputeResiduals(st, FindRattlers(st));
     s.n_sliding = 0;
     for (const Contact& c : st.contacts) s.n_sliding += c.fn > 0 && c.sliding;
-    s.n_opened = Unmatched(start, st);
-    s.n_created = Unmatched(st, start);
+    const ContactNormals before(start), after(st);
+    s.n_opened = before.UnmatchedIn(after);
+    s.n_created = after.UnmatchedIn(before);
     s.n_slid = static_cast<int>(r.slips.size());
   }
   s.seconds = Seconds(t0);
@@ -370,6 +377,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
   State cur = m.input;
   std::vector<bool> rattler = m.rattler;
   std::vector<ContactSlip> slips;
+  const ContactNormals input_normals(m.input);  // matched against every record's state
   m.last_valid = false;
   for (double amp : amplitudes) {
     const Vec3 dsig = amp * base * unit;
@@ -400,8 +408,9 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     rec.dsig = dsig;
     rec.deps = StrainVec3(seg.state.cell, m.input.cell);
     rec.summary = s;
-    rec.summary.n_opened = Unmatched(m.input, seg.state);
-    rec.summary.n_created = Unmatched(seg.state, m.input);
+    const ContactNormals reached(seg.state);
+    rec.summary.n_opened = input_normals.UnmatchedIn(reached);
+    rec.summary.n_created = reached.UnmatchedIn(input_normals);
     rec.summary.n_slid = static_cast<int>(slips.size());
     rec.slips = slips;
     total.residuals = s.residuals;
