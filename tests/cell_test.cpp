@@ -5,6 +5,7 @@
 #include <random>
 
 #include "src/model/contacts.h"
+#include "src/model/error.h"
 #include "src/model/neighbors.h"
 #include "src/model/observables.h"
 #include "src/model/tiling.h"
@@ -55,6 +56,39 @@ TEST_P(ShearedCell, NeighbourSearchMatchesBruteForce) {
     const Vec2 r = st.cell.h() * (st.s[pc.j] - st.s[pc.i] + pc.k.cast<double>());
     EXPECT_LT(r.norm(), st.radius[pc.i] + st.radius[pc.j] + skin);
     EXPECT_NEAR(r.norm(), BruteForceMinimumImage(st.cell, st.s[pc.j] - st.s[pc.i]).norm(), 1e-12);
+  }
+}
+
+// FindPairsWith gives FindPairs' pairs with a disk of the subset, the same image shifts in the
+// same order: a tenth of the disks, all of them, none, in the sheared cells and in an unsheared
+// cell small enough for the brute-force path (6 disks).
+TEST_P(ShearedCell, SubsetNeighbourSearchIsTheFilteredSearch) {
+  Parameters p;
+  for (int n : {300, 6}) {
+    State st = testing::RandomGas(n, 0.4, 5, p);
+    const double l = st.cell.h()(0, 0);
+    Mat2 h;
+    h << l, (n > 6 ? GetParam() / 10.0 : 0.0) * l, 0, l;  // the small cell unsheared (it must fit the cutoff)
+    st.cell = Cell(h);
+    const double skin = 0.3;
+    const auto all = FindPairs(st.cell, st.s, st.radius, skin);
+    ASSERT_FALSE(all.empty());
+    for (int every : {10, 1, 0}) {
+      std::vector<bool> subset(n, false);
+      for (int i = 0; every > 0 && i < n; i += every) subset[i] = true;
+      std::vector<PairCandidate> expected;
+      for (const PairCandidate& pc : all)
+        if (subset[pc.i] || subset[pc.j]) expected.push_back(pc);
+      const auto found = FindPairsWith(st.cell, st.s, st.radius, skin, subset);
+      ASSERT_EQ(found.size(), expected.size()) << n << " disks, every " << every;
+      for (size_t q = 0; q < found.size(); ++q) {
+        EXPECT_EQ(found[q].i, expected[q].i);
+        EXPECT_EQ(found[q].j, expected[q].j);
+        EXPECT_EQ(found[q].k, expected[q].k);
+      }
+      if (every == 10) EXPECT_LT(found.size(), all.size());
+    }
+    EXPECT_THROW(FindPairsWith(st.cell, st.s, st.radius, skin, std::vector<bool>(n + 1, true)), InputError);
   }
 }
 

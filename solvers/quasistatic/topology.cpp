@@ -361,9 +361,7 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
   std::vector<PairCandidate> pairs;
   std::vector<Vec2> moved_since(n, Vec2::Zero());
   auto find = [&] {
-    pairs.clear();
-    for (const PairCandidate& p : FindPairs(st.cell, st.s, st.radius, skin))
-      if (rattler[p.i] || rattler[p.j]) pairs.push_back(p);
+    pairs = FindPairsWith(st.cell, st.s, st.radius, skin, rattler);
     std::fill(moved_since.begin(), moved_since.end(), Vec2::Zero());
   };
   find();

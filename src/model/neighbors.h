@@ -20,6 +20,11 @@ struct PairCandidate {
 // All pairs with |r_ij| < R_i + R_j + skin, sorted by (i, j, k). Deterministic.
 std::vector<PairCandidate> FindPairs(const Cell& cell, const std::vector<Vec2>& s,
                                      const std::vector<double>& radius, double skin);
+// The pairs of FindPairs with at least one disk in `subset` (one flag per disk), the same
+// pairs with the same image shifts in the same order, found from the subset's disks only.
+std::vector<PairCandidate> FindPairsWith(const Cell& cell, const std::vector<Vec2>& s,
+                                         const std::vector<double>& radius, double skin,
+                                         const std::vector<bool>& subset);
 
 // Verlet list: candidates within R_i + R_j + skin at build time, valid while no pair can have
 // come into contact. Rebuild when 2·max|h·Δs_i| + ‖h·h_b⁻¹ − I‖·(2R_max + skin) ≥ skin, which
