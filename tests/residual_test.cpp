@@ -72,6 +72,19 @@ std::unique_ptr<ResidualSystem> DrivenGas(const StepLoad& load) {
   return sys;
 }
 
+// A driven gas under stress targets and a random increment of its unknowns (size 1e-4).
+struct Driven {
+  std::unique_ptr<ResidualSystem> sys;
+  Eigen::VectorXd x;
+};
+Driven DrivenIncrement(const Vec3& stress_target, std::uint64_t seed) {
+  StepLoad load;
+  load.stress_target = stress_target;
+  Driven d{DrivenGas(load), {}};
+  d.x = RandomIncrement(d.sys->num_dofs(), 1e-4, seed);
+  return d;
+}
+
 // Max over entries of |J_ij − J_fd,ij| / max_k |J_ik| (each row on its own scale: force rows,
 // moment rows and stress rows differ by orders of magnitude), J_fd the central difference of
 // r, column by column.
@@ -204,12 +217,10 @@ TEST(Residual, JacobianMatchesFiniteDifferencesSliding) {
 // the bit (the variational sub-step's shift is computed from them without assembling H), with
 // frozen thresholds and the symmetric part, on the fixed pattern, with or without the matrix.
 TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
-  StepLoad load;
-  load.stress_target = Vec3(1.0, 0.9, -0.2);
-  const auto driven = DrivenGas(load);
-  const ResidualSystem& sys = *driven;
+  const Driven driven = DrivenIncrement(Vec3(1.0, 0.9, -0.2), 7);
+  const ResidualSystem& sys = *driven.sys;
   const State& st = sys.reference();
-  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 7);
+  const Eigen::VectorXd& x = driven.x;
   ResidualOptions opt;
   Evaluation ev;
   sys.Evaluate(x, opt, &ev);
@@ -252,15 +263,13 @@ TEST(Residual, DiskBlocksAreTheJacobiansDiagonalBlocks) {
 // contact's 81 slots computed from its disks' neighbour ranks) equals the one assembled from
 // triplets, entry by entry, with a disk whose translation is pinned (fewer dofs).
 TEST(Residual, FixedPatternJacobianEqualsTheTripletAssembly) {
-  StepLoad load;
-  load.stress_target = Vec3(1.0, 0.9, -0.2);
-  const auto driven = DrivenGas(load);
-  const ResidualSystem& sys = *driven;
+  const Driven driven = DrivenIncrement(Vec3(1.0, 0.9, -0.2), 11);
+  const ResidualSystem& sys = *driven.sys;
   int missing = 0;
   for (int i = 0; i < sys.reference().NumDisks(); ++i)
     for (int c = 0; c < 3; ++c) missing += !sys.rattler()[i] && sys.DiskDof(i, c) < 0;
   EXPECT_GT(missing, 0);
-  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 11);
+  const Eigen::VectorXd& x = driven.x;
   ResidualOptions triplets, fixed;
   fixed.fixed_pattern = true;
   Evaluation ev;
@@ -279,12 +288,10 @@ TEST(Residual, FixedPatternJacobianEqualsTheTripletAssembly) {
 // with the stiff side in both masks), plus the other contacts evaluated alone. Taking every
 // contact from the tangent would be wrong: a sliding contact's tangent carries ±μ dF_N.
 TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
-  StepLoad load;
-  load.stress_target = Vec3(1.0, 0.9, -0.2);
-  const auto driven = DrivenGas(load);
-  const ResidualSystem& sys = *driven;
+  const Driven driven = DrivenIncrement(Vec3(1.0, 0.9, -0.2), 7);
+  const ResidualSystem& sys = *driven.sys;
   const State& st = sys.reference();
-  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 7);
+  const Eigen::VectorXd& x = driven.x;
   ResidualOptions exact;
   exact.fixed_pattern = true;
   Evaluation ev;
@@ -346,12 +353,10 @@ TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
 
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {
   // The same driven configuration as the sliding test.
-  StepLoad load;
-  load.stress_target = Vec3(1.0, 1.0, -0.2);
-  const auto driven = DrivenGas(load);
-  const ResidualSystem& sys = *driven;
+  const Driven driven = DrivenIncrement(Vec3(1.0, 1.0, -0.2), 6);
+  const ResidualSystem& sys = *driven.sys;
   const State& st = sys.reference();
-  const Eigen::VectorXd x = RandomIncrement(sys.num_dofs(), 1e-4, 6);
+  const Eigen::VectorXd& x = driven.x;
   ResidualOptions coulomb;
   coulomb.geometric = false;
   Evaluation ec, em, es;
