@@ -198,7 +198,10 @@ TEST(ProbeCli, BadInputExitsTwoAndWritesNothing) {
   WriteFile(f.dir + "/nan.csv", "dsig1,dsig2,dsig3\n1,nan,0\n");
   const std::string out = f.dir + "/bad.csv";
   const std::vector<BadCase> cases = {
-      {"not in equilibrium", f.rough + " --set inplane", "not in equilibrium"},
+      {"not in equilibrium", f.rough + " --set inplane", "not in equilibrium to --tol 1e-09"},
+      {"equilibrate first", f.rough + " --set inplane", "(equilibrate it first, or pass --polish)"},
+      // Equilibrated to about 10⁻¹¹: below 30 K_N·ε·L, where equilibrating again cannot help.
+      {"rounding floor", f.good + " --set inplane --tol 1e-15", "pass --polish: this is within 30 K_N.eps.L"},
       {"zero direction", f.good + " --set custom --directions " + f.dir + "/zero.csv", "zero direction"},
       {"non-finite direction", f.good + " --set custom --directions " + f.dir + "/nan.csv", "not finite"},
       {"custom without file", f.good + " --set custom", "--directions"},
