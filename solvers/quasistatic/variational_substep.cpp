@@ -59,12 +59,6 @@ std::vector<char> KinkMask(const ResidualSystem& sys, const Eigen::VectorXd& x, 
   return mask;
 }
 
-// The shift Λ of the Hessian: every disk's diagonal block of H (`blocks`, per disk as
-// ResidualOptions::disk_blocks gives them; 2×2 or 3×3 over its dofs, scaled by K_N
-// and K_N·R²) gets its eigenvalues below `floor` (units of K_N) raised to it, along their
-// eigenvectors only (a disk whose rotation is free keeps its translational stiffness).
-// `weak` receives the disks with a mode of curvature below `weak_floor` that carries a
-// residual above `force` (a mode with none, e.g. every rotation when μ = 0, is harmless).
 // Whether the symmetric 3×3 b − t·I is positive definite (its LDLᵀ pivots all positive).
 bool ClearsFloor(const Eigen::Matrix3d& b, double t) {
   const double d0 = b(0, 0) - t;
@@ -76,6 +70,12 @@ bool ClearsFloor(const Eigen::Matrix3d& b, double t) {
   return b(2, 2) - t - l2 * b(2, 0) - m21 * m21 / d1 > 0;
 }
 
+// The shift Λ of the Hessian: every disk's diagonal block of H (`blocks`, per disk as
+// ResidualOptions::disk_blocks gives them; 2×2 or 3×3 over its dofs, scaled by K_N
+// and K_N·R²) gets its eigenvalues below `floor` (units of K_N) raised to it, along their
+// eigenvectors only (a disk whose rotation is free keeps its translational stiffness).
+// `weak` receives the disks with a mode of curvature below `weak_floor` that carries a
+// residual above `force` (a mode with none, e.g. every rotation when μ = 0, is harmless).
 struct Shift {
   std::vector<Eigen::Triplet<double>> entries;  // (dof, dof, value), symmetric
   int disks = 0;
