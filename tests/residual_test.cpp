@@ -282,11 +282,12 @@ TEST(Residual, FixedPatternJacobianEqualsTheTripletAssembly) {
   EXPECT_GT(da.cwiseAbs().maxCoeff(), 0.0);
 }
 
-// ResidualOptions::sym_disk_blocks and AddDiskBlocks, as the variational sub-step uses them
-// when it keeps its factor: the frozen-threshold Hessian's disk blocks are the symmetric part of
-// the exact tangent's wherever the elements agree (a closed contact that sticks at x, or slides
-// with the stiff side in both masks), plus the other contacts evaluated alone. Taking every
-// contact from the tangent would be wrong: a sliding contact's tangent carries ±μ dF_N.
+// ResidualOptions::sym_disk_blocks, SameElementContacts and AddDiskBlocks, as the variational
+// sub-step uses them when it keeps its factor: the frozen-threshold Hessian's disk blocks are
+// the symmetric part of the exact tangent's wherever the elements agree (a closed contact that
+// sticks at x, or slides with the stiff side in both masks), plus the other contacts evaluated
+// alone. Taking every contact from the tangent would be wrong: a sliding contact's tangent
+// carries ±μ dF_N.
 TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
   const Driven driven = DrivenIncrement(Vec3(1.0, 0.9, -0.2), 7);
   const ResidualSystem& sys = *driven.sys;
@@ -303,14 +304,17 @@ TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
   std::vector<char> frozen_mask(nc, 0), exact_mask(nc, 0);
   for (size_t k = 0; k < nc; k += 5) frozen_mask[k] = 1;
   for (size_t k = 0; k < nc; k += 3) exact_mask[k] = 1;
-  std::vector<char> same(nc), all(nc, 1);
-  int sliding_same = 0;
+  const std::vector<char> same = SameElementContacts(ev, frozen_mask, exact_mask), all(nc, 1);
+  int sliding_same = 0, sliding_other = 0;
   for (size_t k = 0; k < nc; ++k) {
     const ContactEvaluation& ce = ev.contacts[k];
-    same[k] = ce.active && (!ce.sliding || (frozen_mask[k] && exact_mask[k]));
     sliding_same += same[k] && ce.sliding;
+    sliding_other += ce.sliding && !same[k];
   }
-  EXPECT_GT(sliding_same, 0);  // the stiff side in both masks is exercised
+  // Both sliding kinds are exercised: with the stiff side in both masks (same) and off it
+  // (evaluated again). This configuration has no open contact.
+  EXPECT_GT(sliding_same, 0);
+  EXPECT_GT(sliding_other, 0);
   ResidualOptions frozen = exact;
   frozen.thresholds = &thresholds;
   frozen.symmetric = true;
@@ -334,9 +338,7 @@ TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
     return blocks;
   };
   std::vector<Eigen::Matrix3d> blocks = tangent_blocks(same);
-  std::vector<char> rest(nc);
-  for (size_t k = 0; k < nc; ++k) rest[k] = !same[k];
-  sys.AddDiskBlocks(x, frozen, rest, &blocks);
+  sys.AddDiskBlocks(x, frozen, same, &blocks);
   const std::vector<Eigen::Matrix3d> wrong = tangent_blocks(all);
   double worst = 0, worst_wrong = 0;
   for (int i = 0; i < st.NumDisks(); ++i) {
@@ -349,6 +351,11 @@ TEST(Residual, FrozenHessianBlocksFromTheTangentsEvaluation) {
   EXPECT_LT(worst, 1e-13);
   EXPECT_GT(worst_wrong, 1e-3);
   EXPECT_THROW(sys.AddDiskBlocks(x, frozen, std::vector<char>(nc + 1, 1), &blocks), InputError);
+  EXPECT_THROW(SameElementContacts(ev, std::vector<char>(nc + 1, 0), exact_mask), InputError);
+  ResidualOptions without_jacobian = tangent;
+  without_jacobian.sym_disk_blocks = &blocks;
+  without_jacobian.sym_block_contacts = &same;
+  EXPECT_THROW(sys.Evaluate(x, without_jacobian, &ev), InputError);
 }
 
 TEST(Residual, StickTangentMaskChangesTheTangentOfTheMaskedContactsOnly) {

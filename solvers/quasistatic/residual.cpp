@@ -269,14 +269,26 @@ void AddContactDiskBlocks(const ResidualContact& c, const int (&dofs)[9], const 
 }
 }  // namespace
 
+std::vector<char> SameElementContacts(const Evaluation& ev, const std::vector<char>& mask_a,
+                                      const std::vector<char>& mask_b) {
+  Require(mask_a.size() == ev.contacts.size() && mask_b.size() == ev.contacts.size(),
+          "SameElementContacts: the masks do not match the evaluation's contacts");
+  std::vector<char> same(ev.contacts.size());
+  for (size_t k = 0; k < same.size(); ++k) {
+    const ContactEvaluation& ce = ev.contacts[k];
+    same[k] = ce.active && (!ce.sliding || (mask_a[k] && mask_b[k]));
+  }
+  return same;
+}
+
 void ResidualSystem::AddDiskBlocks(const Eigen::VectorXd& x, const ResidualOptions& options,
-                                   const std::vector<char>& which, std::vector<Eigen::Matrix3d>* blocks) const {
-  Require(which.size() == contacts_.size() && blocks->size() == static_cast<size_t>(reference_.NumDisks()),
+                                   const std::vector<char>& skip, std::vector<Eigen::Matrix3d>* blocks) const {
+  Require(skip.size() == contacts_.size() && blocks->size() == static_cast<size_t>(reference_.NumDisks()),
           "ResidualSystem::AddDiskBlocks: sizes do not match the system");
   const Vec3 e = Strain(x);
   ContactTerms t;
   for (size_t ci = 0; ci < contacts_.size(); ++ci) {
-    if (!which[ci]) continue;
+    if (skip[ci]) continue;
     const ResidualContact& c = contacts_[ci];
     EvaluateContact(ci, Motion(x, c.i), Motion(x, c.j), e, options, true, &t);
     if (!t.carries) continue;
@@ -424,8 +436,8 @@ void ResidualSystem::Evaluate(const Eigen::VectorXd& x, const ResidualOptions& o
   if (jacobian && !fixed) triplets.reserve(contacts_.size() * 81 + 9);
   if (options.disk_blocks) options.disk_blocks->assign(reference_.NumDisks(), Eigen::Matrix3d::Zero());
   if (options.sym_disk_blocks) {
-    Require(options.sym_block_contacts && options.sym_block_contacts->size() == contacts_.size(),
-            "ResidualSystem::Evaluate: sym_block_contacts does not match the contacts");
+    Require(jacobian && options.sym_block_contacts && options.sym_block_contacts->size() == contacts_.size(),
+            "ResidualSystem::Evaluate: sym_disk_blocks needs a Jacobian and sym_block_contacts for the contacts");
     options.sym_disk_blocks->assign(reference_.NumDisks(), Eigen::Matrix3d::Zero());
   }
   const bool blocks = jacobian != nullptr || options.disk_blocks != nullptr;

@@ -74,10 +74,23 @@ struct ResidualOptions {
   // Optional, with a Jacobian: per disk, the diagonal blocks of the symmetric part of the
   // blocks of the contacts where sym_block_contacts[k] is 1 (both per contact of the system).
   // The variational sub-step takes its frozen-threshold Hessian's blocks from the tangent's
-  // evaluation this way wherever the two contact elements are equal (AddDiskBlocks the rest).
+  // evaluation this way wherever the two contact elements are equal (SameElementContacts;
+  // AddDiskBlocks the rest).
   std::vector<Eigen::Matrix3d>* sym_disk_blocks = nullptr;
   const std::vector<char>* sym_block_contacts = nullptr;
 };
+
+struct Evaluation;
+
+// The contacts whose Jacobian block is the same in two evaluations at the x of `ev` that
+// differ only in their stiff-side masks (ResidualOptions::stick_tangent: mask_a, mask_b) and
+// in the thresholds, exact in one and frozen at μF_N(x) (FrictionThresholds(ev)) in the other:
+// a contact closed at x that sticks, or slides with the stiff side in both masks. (Those
+// thresholds give the exact return mapping's sticking decision at x.) Elsewhere the blocks
+// differ: an open contact keeps a frozen threshold's tangential spring, and a sliding one off
+// its stiff side carries ±μ dF_N in the exact tangent and nothing with a frozen threshold.
+std::vector<char> SameElementContacts(const Evaluation& ev, const std::vector<char>& mask_a,
+                                      const std::vector<char>& mask_b);
 
 // The load of one step, per 3-vector component (11, 22, 12).
 struct StepLoad {
@@ -183,8 +196,9 @@ class ResidualSystem {
   DiskMotion Motion(const Eigen::VectorXd& x, int i) const { return {Displacement(x, i), Rotation(x, i)}; }
 
   // Adds into (*blocks)[i] (one per disk of the reference) the disk diagonal blocks of the
-  // contacts where which[k] is 1, evaluated with `options` (as ResidualOptions::disk_blocks).
-  void AddDiskBlocks(const Eigen::VectorXd& x, const ResidualOptions& options, const std::vector<char>& which,
+  // contacts where skip[k] is 0, evaluated with `options` (as ResidualOptions::disk_blocks):
+  // the rest of a sum that sym_disk_blocks began over the contacts where skip[k] is 1.
+  void AddDiskBlocks(const Eigen::VectorXd& x, const ResidualOptions& options, const std::vector<char>& skip,
                      std::vector<Eigen::Matrix3d>* blocks) const;
 
   // r(x) and optionally J(x) (num_dofs × num_dofs, compressed).

@@ -414,20 +414,6 @@ bool FactorReusable(const VariationalSolvers& ls, const ResidualSystem& sys, std
   return changes <= max_changes;
 }
 
-// The contacts whose element of the frozen-threshold Hessian at x is the symmetric part of the
-// exact tangent's (ev: the evaluation at x; masks: the kinks on their stiff side in each): a
-// closed contact that sticks, or slides with the stiff side in both. The thresholds μF_N(x) of
-// the Hessian give the sticking decision of the exact return mapping at x.
-std::vector<char> FrozenBlockContacts(const Evaluation& ev, const std::vector<char>& frozen_mask,
-                                      const std::vector<char>& exact_mask) {
-  std::vector<char> same(ev.contacts.size());
-  for (size_t k = 0; k < same.size(); ++k) {
-    const ContactEvaluation& ce = ev.contacts[k];
-    same[k] = ce.active && (!ce.sliding || (frozen_mask[k] && exact_mask[k]));
-  }
-  return same;
-}
-
 // The frozen-threshold direction (H + Λ)⁻¹(−r) by the kept factor: GMRES's first
 // preconditioned vector when GMRES ran (`from_gmres`), else one solve; empty if that fails.
 Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::VectorXd& rhs, bool from_gmres) {
@@ -440,15 +426,15 @@ Eigen::VectorXd FrozenDirection(const VariationalSolvers& ls, const Eigen::Vecto
 // The frozen-threshold Hessian at x: its disks' diagonal blocks always, H itself into *h when
 // h is given (only when it is to be factored), the evaluation into *eh; and the shift Λ the
 // blocks give (DiskShifts; the weak disks into *weak). Without h, the blocks are those of the
-// tangent's evaluation (`tangent`: FrozenBlockContacts' contacts, symmetrized) plus those of the
-// other contacts, evaluated alone (*tangent is consumed); *eh is then not filled.
+// tangent's evaluation (`tangent`, EvaluateTangent) plus those of the other contacts,
+// evaluated alone; *eh is then not filled.
 struct TangentBlocks {
-  std::vector<Eigen::Matrix3d> blocks;
-  std::vector<char> contacts;  // FrozenBlockContacts
+  std::vector<Eigen::Matrix3d> blocks;  // of the symmetric part, over `contacts`
+  std::vector<char> contacts;           // SameElementContacts of the two masks
 };
 Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& frozen,
                     const Eigen::VectorXd& residual, const QuasistaticOptions& o, int collective_level,
-                    VariationalSolvers& ls, TangentBlocks* tangent, Evaluation* eh, SparseMatrix* h,
+                    VariationalSolvers& ls, const TangentBlocks* tangent, Evaluation* eh, SparseMatrix* h,
                     std::vector<int>* weak) {
   std::vector<Eigen::Matrix3d> blocks;
   {
@@ -458,8 +444,7 @@ Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const R
       with_blocks.disk_blocks = &blocks;
       sys.Evaluate(x, with_blocks, eh, h);
     } else {
-      blocks = std::move(tangent->blocks);
-      for (char& c : tangent->contacts) c = !c;
+      blocks = tangent->blocks;
       sys.AddDiskBlocks(x, frozen, tangent->contacts, &blocks);
     }
   }
@@ -467,6 +452,23 @@ Shift FrozenHessian(const ResidualSystem& sys, const Eigen::VectorXd& x, const R
                            10 * o.tol * sys.reference().params.pressure, weak);
   AddCollectiveShift(sys, collective_level, o.shift_floor, &shift);
   return shift;
+}
+
+// The exact tangent at x into *eh and *jac (`tangent`: its kinks on the stiff side of its
+// own mask), with the frozen-threshold Hessian's disk blocks of the contacts whose element
+// is the same in both (the Hessian's kinks on `frozen_mask`), for FrozenHessian when the
+// factor is kept.
+TangentBlocks EvaluateTangent(const ResidualSystem& sys, const Eigen::VectorXd& x, const ResidualOptions& tangent,
+                              const Evaluation& ev, const std::vector<char>& frozen_mask, VariationalSolvers& ls,
+                              Evaluation* eh, SparseMatrix* jac) {
+  TangentBlocks tb;
+  tb.contacts = SameElementContacts(ev, frozen_mask, *tangent.stick_tangent);
+  ResidualOptions with_blocks = tangent;
+  with_blocks.sym_disk_blocks = &tb.blocks;
+  with_blocks.sym_block_contacts = &tb.contacts;
+  CpuTimer timer(&ls.cpu_assemble);
+  sys.Evaluate(x, with_blocks, eh, jac);
+  return tb;
 }
 
 // The result of a sub-step whose shifted Hessian could not be factored: `unstable` (not
@@ -933,16 +935,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     ResidualOptions tangent = exact;
     tangent.stick_tangent = &exact_mask;
     Evaluation eh;
-    TangentBlocks tangent_blocks;
-    tangent_blocks.contacts = FrozenBlockContacts(ev, mask, exact_mask);
-    tangent.sym_disk_blocks = &tangent_blocks.blocks;
-    tangent.sym_block_contacts = &tangent_blocks.contacts;
-    {
-      CpuTimer timer(&ls.cpu_assemble);
-      sys->Evaluate(x, tangent, &eh, &jac);
-    }
-    tangent.sym_disk_blocks = nullptr;
-    tangent.sym_block_contacts = nullptr;
+    const TangentBlocks tangent_blocks = EvaluateTangent(*sys, x, tangent, ev, mask, ls, &eh, &jac);
     // The element of each contact in H: a factor of the same system with few changes is kept.
     std::vector<signed char> elements(eh.contacts.size());
     for (size_t k = 0; k < elements.size(); ++k) {
