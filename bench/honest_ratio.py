@@ -24,12 +24,18 @@ polishes (and times) the input only in the runs whose tolerance it does not meet
 Exit code 2 for bad arguments or an unreadable state, 1 if the reference does not converge.
 """
 import argparse
+import collections
 import csv
 import math
 import os
 import resource
 import subprocess
 import sys
+
+
+# One run: its engine and setting, its largest δε⃗ᴾ error (inf: an amplitude not converged) and
+# where (None: the reference), its user CPU, tolerance and ramp (None for the quasistatic engine).
+Run = collections.namedtuple("Run", "engine setting error where cpu tol ramp")
 
 
 def fail(message, code=2):
@@ -132,48 +138,49 @@ def main():
         fail("the reference run refused its input: " + err.strip())
     if code != 0 or not ref or any(r["status"] != "converged" for r in ref.values()):
         fail("the quasistatic reference (10⁻⁹) did not converge on every amplitude: " + err.strip(), 1)
-    results = [("quasistatic", "tol 1e-09", 0.0, None, ref_cpu, 1e-9, None)]
+    results = [Run("quasistatic", "tol 1e-09", 0.0, None, ref_cpu, 1e-9, None)]
     for tol in qs_tols:
         code, err, cpu, rows = probe("qs_%g" % tol, ["--tol", "%g" % tol])
         e, k = error(ref, rows)
-        results.append(("quasistatic", "tol %g" % tol, e, k, cpu, tol, None))
+        results.append(Run("quasistatic", "tol %g" % tol, e, k, cpu, tol, None))
     for ramp, tol in dem:
         code, err, cpu, rows = probe("dem_%d_%g" % (ramp, tol),
                                      ["--solver", "dem", "--ramp-steps", str(ramp), "--tol", "%g" % tol])
         e, k = error(ref, rows)
-        results.append(("dem", ("jump" if ramp == 0 else "ramp %d" % ramp) + ", tol %g" % tol, e, k, cpu, tol, ramp))
+        results.append(Run("dem", ("jump" if ramp == 0 else "ramp %d" % ramp) + ", tol %g" % tol, e, k, cpu, tol, ramp))
 
     print("# %s, alpha = %g, amplitudes %s%s" % (os.path.basename(a.state), a.alpha, a.amplitudes,
                                                  "" if a.core is None else ", core %d" % a.core))
     print()
     print("| engine | setting | max δε⃗ᴾ error (amplitude) | CPU user s |")
     print("|---|---|---|---|")
-    for engine, setting, e, k, cpu, _, _ in results:
-        err_text = "reference" if k is None else ("not converged (k = %s)" % k if math.isinf(e)
-                                                  else "%.3f %% (k = %s)" % (100 * e, k))
-        print("| %s | %s | %s | %.2f |" % (engine, setting, err_text, cpu))
+    for r in results:
+        err_text = "reference" if r.where is None else ("not converged (k = %s)" % r.where if math.isinf(r.error)
+                                                        else "%.3f %% (k = %s)" % (100 * r.error, r.where))
+        print("| %s | %s | %s | %.2f |" % (r.engine, r.setting, err_text, r.cpu))
     print()
 
     def fastest(engine, pred):
-        rows = [r for r in results if r[0] == engine and pred(r)]
-        return min(rows, key=lambda r: r[4]) if rows else None
+        rows = [r for r in results if r.engine == engine and pred(r)]
+        return min(rows, key=lambda r: r.cpu) if rows else None
 
-    within = lambda r: r[2] <= a.accuracy
+    within = lambda r: r.error <= a.accuracy
     q = fastest("quasistatic", within)
     d = fastest("dem", within)
     pct = "%g %%" % (100 * a.accuracy)
     if q and d:
         print("equal accuracy (%s): quasistatic %s %.2f s, dem %s %.2f s: ratio %.1f" %
-              (pct, q[1], q[4], d[1], d[4], d[4] / q[4]))
+              (pct, q.setting, q.cpu, d.setting, d.cpu, d.cpu / q.cpu))
     else:
         print("equal accuracy (%s): %s" % (pct, "no dem run within it" if q else "no quasistatic run within it"))
-    d4 = fastest("dem", lambda r: r[5] == 1e-4 and not math.isinf(r[2]))
+    at_1e4 = lambda r: r.tol == 1e-4 and not math.isinf(r.error)
+    d4 = fastest("dem", at_1e4)
     if d4:
-        q4 = fastest("quasistatic", lambda r: r[5] == 1e-4 and not math.isinf(r[2]))
+        q4 = fastest("quasistatic", at_1e4)
         line = "fastest dem 1e-4 run (%s, %.3f %% off): %.2f s; quasistatic 1e-9 %.2f s: ratio %.2f" % (
-            d4[1], 100 * d4[2], d4[4], ref_cpu, d4[4] / ref_cpu)
+            d4.setting, 100 * d4.error, d4.cpu, ref_cpu, d4.cpu / ref_cpu)
         if q4:
-            line += "; quasistatic 1e-4 %.2f s (%.3f %% off): ratio %.2f" % (q4[4], 100 * q4[2], d4[4] / q4[4])
+            line += "; quasistatic 1e-4 %.2f s (%.3f %% off): ratio %.2f" % (q4.cpu, 100 * q4.error, d4.cpu / q4.cpu)
         print(line)
     return 0
 
