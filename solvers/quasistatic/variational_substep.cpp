@@ -345,6 +345,24 @@ LineSearchResult LineSearch(const ResidualSystem& sys, const Eigen::VectorXd& x,
   return out;
 }
 
+// The iteration's line search, timed. It runs on the exact residual (thresholds following
+// F_N along the line), and then passes the Coulomb kinks of the coupled problem; with
+// `frozen_thresholds` (a stalled iteration, a two-cycle between the frozen directions and
+// the moving thresholds) on the frozen-threshold residual, the exact derivative of the
+// convex Π_s along the line: each step then descends Π_s, and the thresholds update between
+// steps (the fixed point of the successive approximations). Leaves the exact evaluation at
+// the step in `ev`.
+LineSearchResult SearchLine(const ResidualSystem& sys, const Eigen::VectorXd& x, const Eigen::VectorXd& d,
+                            const ResidualOptions& exact, const std::vector<double>* frozen_thresholds, double slope0,
+                            double max_step, Evaluation* ev, VariationalSolvers& ls) {
+  CpuTimer timer(&ls.cpu_evaluate);
+  ResidualOptions line = exact;
+  if (frozen_thresholds) line.thresholds = frozen_thresholds;
+  const LineSearchResult lsr = LineSearch(sys, x, d, line, slope0, max_step, 12, ev);
+  if (frozen_thresholds) sys.Evaluate(x + lsr.step * d, exact, ev, nullptr);
+  return lsr;
+}
+
 // Factors H + Λ (Λ = *shift) into ls.cholesky and records what the factor belongs to. A
 // pivot that fails (a collective mechanism, or negative curvature beyond the floor) gets its
 // disk's shift raised, ×100 up to 4 times; then every disk's, tenfold up to 6 times (a
@@ -651,6 +669,43 @@ struct KrylovSolve {
   }
 };
 
+// GMRES's weights: 1 on the disk rows, 1/A on the stress rows.
+Eigen::VectorXd StressRowWeights(const ResidualSystem& sys, double area) {
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys.num_dofs());
+  for (int k = sys.num_disk_dofs(); k < sys.num_dofs(); ++k) weights[k] = 1.0 / area;
+  return weights;
+}
+
+// The Newton direction of an iteration: J·d = −r by GMRES preconditioned by the factor.
+// The shift of H's weak modes goes into J too: a disk whose contacts all slide has a zero
+// rotation column in J (its moment changes only through normal forces), and its rotation
+// is then arbitrary to first order; the shift keeps it at the size of the frozen-threshold
+// step instead of letting GMRES make it large. When a kept factor (`reuse`) no longer
+// preconditions well, H is assembled and refactored and the system solved again; a slow or
+// failed solve has the next iteration refactor. Returns the factorization's outcome (kOk
+// when none was needed); *d, *ok and *krylov are GMRES's.
+FactorInfo NewtonDirection(const ResidualSystem& sys, std::uint64_t system_id, const Eigen::VectorXd& x,
+                           const ResidualOptions& frozen, const std::vector<signed char>& elements,
+                           const QuasistaticOptions& o, const KrylovSolve& solve, bool reuse, VariationalSolvers& ls,
+                           Shift* shift, Evaluation* eh_frozen, SparseMatrix* h, SparseMatrix* jac, Eigen::VectorXd* d,
+                           bool* ok, int* krylov) {
+  FactorInfo fi;
+  fi.status = FactorStatus::kOk;
+  AddShiftInPlace(*shift, jac);
+  *krylov = solve(*jac, d, ok);
+  if (!*ok && reuse) {
+    {
+      CpuTimer timer(&ls.cpu_assemble);
+      sys.Evaluate(x, frozen, eh_frozen, h);
+    }
+    fi = FactorShiftedHessian(sys, system_id, *h, elements, o, shift, ls);
+    if (!fi.ok()) return fi;
+    *krylov = solve(*jac, d, ok);
+  }
+  if (!*ok || *krylov > o.refactor_krylov_iterations) ls.force_refactor = true;
+  return fi;
+}
+
 // Kink consistency of a stalled Newton iteration (its max residual no better than 0.9 of its
 // value 4 iterations back): contacts near a kink cycle between their elements, each step
 // overshooting into the other side. A contact that slides at x but sticks at x + d takes the
@@ -956,17 +1011,10 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
     // threshold direction if that is no descent direction of the potential.
     const Eigen::VectorXd rhs = -ev.residual;
-    Eigen::VectorXd weights = Eigen::VectorXd::Ones(sys->num_dofs());
-    for (int k = sys->num_disk_dofs(); k < sys->num_dofs(); ++k) weights[k] = 1.0 / ev.area;
+    const Eigen::VectorXd weights = StressRowWeights(*sys, ev.area);
     Eigen::VectorXd d;
-    bool gmres_ok = false;
     int krylov = 0;
     if (o.variational_newton) {
-      // The shift of H's weak modes is in J too: a disk whose contacts all slide has a zero
-      // rotation column in J (its moment changes only through normal forces), and its
-      // rotation is then arbitrary to first order; the shift keeps it at the size of the
-      // frozen-threshold step instead of letting GMRES make it large.
-      AddShiftInPlace(shift, &jac);
       // After a rebuild (contacts formed, rattlers rejoined at a converged iterate) the
       // residual is the new contacts' forces, local, and the Newton step their elastic
       // response: solved tightly, it lands near the tolerance in one step.
@@ -974,19 +1022,11 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
       after_rebuild = false;
       const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, fixed, &prev_eta),
                               o.max_krylov_iterations, ls};
-      krylov = solve(jac, &d, &gmres_ok);
+      bool gmres_ok = false;
+      fi = NewtonDirection(*sys, system_id, x, frozen, elements, o, solve, reuse, ls, &shift, &eh_frozen, &h, &jac, &d,
+                           &gmres_ok, &krylov);
+      if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
       if (it == 0) first_krylov = gmres_ok ? krylov : o.max_krylov_iterations;
-      if (!gmres_ok && reuse) {
-        // The kept factor no longer preconditions well: refactor and solve again.
-        {
-          CpuTimer timer(&ls.cpu_assemble);
-          sys->Evaluate(x, frozen, &eh_frozen, &h);
-        }
-        fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
-        if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
-        krylov = solve(jac, &d, &gmres_ok);
-      }
-      if (!gmres_ok || krylov > o.refactor_krylov_iterations) ls.force_refactor = true;
       if (gmres_ok && Stalled(res.history, history_from))
         StiffenNewtonKinks(*sys, x, exact, tangent, ev, shift, solve, o.verbosity, &exact_mask, &eh, &jac, &d, &krylov);
     }
@@ -1034,20 +1074,8 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     ++res.linear_solves;
     const double slope0 = ev.residual.dot(d);
     const double max_step = o.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
-    // The line search runs on the exact residual (thresholds following F_N along the line):
-    // it then passes the Coulomb kinks of the coupled problem. When the iteration stalls
-    // (a two-cycle between the frozen directions and the moving thresholds), it runs on the
-    // frozen-threshold residual,
-    // the exact derivative of the convex Π_s along the line: each step then descends Π_s, and
-    // the thresholds update between steps (the fixed point of the successive approximations).
-    LineSearchResult lsr;
-    {
-      CpuTimer timer(&ls.cpu_evaluate);
-      ResidualOptions line = exact;
-      if (stalled) line.thresholds = &s;
-      lsr = LineSearch(*sys, x, d, line, slope0, std::min(o.max_step, max_step), 12, &ev);
-      if (stalled) sys->Evaluate(x + lsr.step * d, exact, &ev, nullptr);
-    }
+    const LineSearchResult lsr =
+        SearchLine(*sys, x, d, exact, stalled ? &s : nullptr, slope0, std::min(o.max_step, max_step), &ev, ls);
     if (o.verbosity >= 2)
       std::fprintf(stderr,
                    "    it %d: residual %.3e (disk %d), sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
