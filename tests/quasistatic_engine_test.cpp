@@ -2,6 +2,7 @@
 // quasistatic` polishes a DEM state to 10⁻⁹, `biaxial --engine quasistatic` reaches its stops.
 #include "src/protocols/quasistatic_engine.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 
 #include "src/io/state_file.h"
 #include "src/model/error.h"
+#include "src/model/observables.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
@@ -31,11 +33,15 @@ const std::string& DemState() {
   return path;
 }
 
+// The larger of the stored forces' residual and that of the forces re-evaluated from the
+// stored positions (as `probe` reads the state).
 double InfoResidual(const std::string& path) {
   const auto r = RunCli("info " + path + " --json");
   EXPECT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  return std::max(j["max_force_residual"].get<double>(), j["max_moment_residual"].get<double>());
+  const auto& re = j["reevaluated_residuals"];
+  return std::max({j["max_force_residual"].get<double>(), j["max_moment_residual"].get<double>(),
+                   re["max_force"].get<double>(), re["max_moment"].get<double>()});
 }
 
 TEST(QuasistaticEngine, EquilibratePolishesADemStateTo1e9) {
@@ -87,6 +93,44 @@ TEST(QuasistaticEngine, EquilibrateQsMethod) {
     EXPECT_EQ(bad.exit_code, 2);
     EXPECT_NE(bad.err.find("--qs-method " + m), std::string::npos) << bad.err;
     EXPECT_FALSE(std::filesystem::exists(dir + "/eq_bad.h5"));
+  }
+}
+
+// A state relaxed further than its stored positions can hold (issue 12): `equilibrate` reads
+// its output back as `probe` will (contacts re-evaluated from the positions), relaxes once
+// more to a tenth of the tolerance, and warns with what remains: the rounding floor. Its JSON
+// and `info` give that residual; below the tolerance nothing is said.
+TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
+  const std::string in = DemState();
+  const std::string dir = std::filesystem::path(in).parent_path();
+  struct Case {
+    std::string name, tol;
+    bool warned;
+  };
+  for (const Case& c : {Case{"eq_held", "1e-9", false}, Case{"eq_floor", "2e-12", true}}) {
+    SCOPED_TRACE(c.name);
+    const std::string out = dir + "/" + c.name + ".h5";
+    const auto r = RunCli("equilibrate " + in + " -o " + out + " --engine quasistatic --tol " + c.tol + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    const State st = ReadState(out);
+    const double stored = ResidualsOfPositions(st).Max();
+    const double solver = std::max(j["max_force_residual"].get<double>(), j["max_moment_residual"].get<double>());
+    std::printf("%s: solver %.3g, stored positions %.3g, rounding floor %.3g, relaxed again %d\n", c.name.c_str(),
+                solver, stored, RoundingFloor(st), j["relaxed_again"].get<bool>());
+    EXPECT_EQ(j["stored_max_residual"].get<double>(), stored);
+    const auto info = nlohmann::json::parse(RunCli("info " + out + " --json").out);
+    EXPECT_EQ(std::max(info["reevaluated_residuals"]["max_force"].get<double>(),
+                       info["reevaluated_residuals"]["max_moment"].get<double>()),
+              std::max(ResidualsOfPositions(st).max_force, ResidualsOfPositions(st).max_moment));
+    const double tol = std::stod(c.tol);
+    EXPECT_LT(solver, tol);
+    EXPECT_EQ(stored >= tol, c.warned);
+    EXPECT_EQ(r.err.find("reads back at") != std::string::npos, c.warned) << r.err;
+    if (c.warned) {
+      EXPECT_NE(r.err.find("the rounding floor of its stored positions"), std::string::npos) << r.err;
+      EXPECT_LT(stored, kRoundingFloorFactor * RoundingFloor(st));
+    }
   }
 }
 

@@ -1,5 +1,6 @@
 // `granprobe equilibrate STATE -o OUT [--stress s11,s22,s12] [--fixed-cell] [--tol 1e-4]
 //  [--engine dem]`: relax a state to static equilibrium (DESIGN.md §2).
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -9,6 +10,7 @@
 #include "src/io/output_path.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
+#include "src/model/observables.h"
 #include "src/protocols/equilibrate.h"
 
 namespace granprobe::cli {
@@ -46,6 +48,37 @@ void RunEquilibrate(EquilibrateArgs& a) {
     const std::string note = SaveFailureState(st, ckpt, *written);
     throw SolverFailure("equilibrate: " + s.BriefReport() + " (" + note + ")");
   }
+  // The file is read back with its contacts re-evaluated from the stored positions (`probe`'s
+  // input check): a state relaxed to the tolerance in its solver's unknowns can read back
+  // above it, by the forces of the positions' rounding. Then it is relaxed once more, to a
+  // tenth of the tolerance, and kept if it reads back lower; what remains above is reported.
+  Residuals stored = ResidualsOfPositions(st);
+  bool relaxed_again = false;
+  if (!stored.Below(a.options.tol)) {
+    EquilibrateOptions again = a.options;
+    again.tol = 0.1 * a.options.tol;
+    AdvanceOptions adv_again;
+    adv_again.check_every = adv.check_every;
+    State next = st;
+    if (Equilibrate(next, *engine, again, adv_again).ok()) {
+      const Residuals r = ResidualsOfPositions(next);
+      if (r.Max() < stored.Max()) st = std::move(next), stored = r, relaxed_again = true;
+    }
+  }
+  if (!stored.Below(a.options.tol)) {
+    char what[512];
+    std::snprintf(what, sizeof what,
+                  "equilibrate: warning: %s reads back at max|F| %.3g P.d, max|M| %.3g P.d^2, stress error %.3g P "
+                  "(contacts re-evaluated from its stored positions), above --tol %.3g",
+                  a.output.c_str(), stored.max_force, stored.max_moment, stored.max_stress_error, a.options.tol);
+    char floor[256] = "";
+    if (const double f = kRoundingFloorFactor * RoundingFloor(st); stored.Max() < f)
+      std::snprintf(floor, sizeof floor,
+                    ": within %g K_N.eps.L = %.3g P.d, the rounding floor of its stored positions (probe --polish "
+                    "starts from it)",
+                    kRoundingFloorFactor, f);
+    std::cerr << what << floor << "\n";
+  }
   st.provenance = MakeProvenance(st.provenance.seed);
   WriteState(st, a.output);
   std::filesystem::remove(ckpt);
@@ -59,11 +92,15 @@ void RunEquilibrate(EquilibrateArgs& a) {
     j["max_force_residual"] = s.residuals.max_force;
     j["max_moment_residual"] = s.residuals.max_moment;
     j["max_stress_residual"] = s.residuals.max_stress_error;
+    j["stored_max_residual"] = stored.Max();
+    j["relaxed_again"] = relaxed_again;
     j["stress"] = {sigma[0], sigma[1], sigma[2]};
     j["status"] = "converged";
     PrintJson(j);
   } else {
-    std::cout << "equilibrated: " << s.BriefReport() << " -> " << a.output << "\n";
+    char back[96];
+    std::snprintf(back, sizeof back, " (reads back at %.3g%s)", stored.Max(), relaxed_again ? ", relaxed again" : "");
+    std::cout << "equilibrated: " << s.BriefReport() << " -> " << a.output << back << "\n";
   }
 }
 

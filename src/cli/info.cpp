@@ -39,6 +39,9 @@ void RunInfo(const InfoArgs& args) {
   const auto rattler = FindRattlers(st);
   const Coordination z = ComputeCoordination(st, rattler);
   const Residuals res = ComputeResiduals(st, rattler);
+  // As `probe` reads the state: the stored forces differ from those of the stored positions by
+  // the positions' rounding (ResidualsOfPositions).
+  const Residuals reread = ResidualsOfPositions(st);
   const Vec3 sigma = StressVec3(st);
   const Vec3 strain = StrainVec3(st.cell, st.reference_cell) + Vec3::Zero();  // no "-0"
   // Principal values of the symmetric stress: p = (σ1 + σ2)/2, q = (σ1 − σ2)/2.
@@ -69,6 +72,9 @@ void RunInfo(const InfoArgs& args) {
     j["max_force_residual"] = res.max_force;
     j["max_moment_residual"] = res.max_moment;
     j["max_stress_residual"] = res.max_stress_error;
+    j["reevaluated_residuals"] = {{"max_force", reread.max_force},
+                                  {"max_moment", reread.max_moment},
+                                  {"max_stress", reread.max_stress_error}};
     j["sliding_fraction"] = sliding;
     j["kappa"] = st.params.Kappa();
     j["mu"] = st.params.mu;
@@ -123,7 +129,10 @@ void RunInfo(const InfoArgs& args) {
     << "                 s22/s11 = " << Text(sigma[1] / sigma[0]) << ", p = " << p / pressure
     << ", q = " << q / pressure << ", q/p = " << Text(q / p) << "\n";
   o << "residuals        max |F| = " << res.max_force << " P.d, max |moment| = " << res.max_moment
-    << " P.d^2, max |s - target| = " << res.max_stress_error << " P (non-rattlers)\n";
+    << " P.d^2, max |s - target| = " << res.max_stress_error << " P (non-rattlers)\n"
+    << "                 re-evaluated from the positions (probe's check): max |F| = " << reread.max_force
+    << " P.d, max |moment| = " << reread.max_moment << " P.d^2, max |s - target| = " << reread.max_stress_error
+    << " P\n";
   o << "parameters       kappa = " << st.params.Kappa() << ", mu = " << st.params.mu
     << ", kt/kn = " << st.params.kt / st.params.kn << ", zeta = " << st.params.zeta
     << ", density = " << st.params.density << ", P = " << pressure << "\n";

@@ -1,6 +1,7 @@
 #include "src/model/observables.h"
 
 #include <algorithm>
+#include <limits>
 #include <numbers>
 
 #include "src/model/contact_law.h"
@@ -85,6 +86,17 @@ Residuals ComputeResiduals(const State& state, const std::vector<bool>& rattler)
     if (state.control.IsStressControlled(a))
       r.max_stress_error = std::max(r.max_stress_error, std::abs(sigma[a] - state.control.value[a]) / p);
   return r;
+}
+
+Residuals ResidualsOfPositions(const State& state) {
+  State st = state;
+  EvaluateContacts(st);
+  return ComputeResiduals(st, FindRattlers(st));
+}
+
+double RoundingFloor(const State& state) {
+  return state.params.kn * std::numeric_limits<double>::epsilon() * state.cell.h().cwiseAbs().maxCoeff() /
+         state.params.pressure;
 }
 
 double SlidingFraction(const State& state) {

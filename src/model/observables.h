@@ -55,6 +55,22 @@ struct Residuals {
 };
 Residuals ComputeResiduals(const State& state, const std::vector<bool>& rattler);
 
+// The residuals of `state` as a reader of its file finds them (`probe`'s input check): every
+// stored contact's forces re-evaluated from the positions and δ (EvaluateContacts), rattlers
+// found again. They differ from ComputeResiduals on the stored forces by the forces of the
+// positions' rounding, of the order of RoundingFloor: a state relaxed below that (the
+// quasistatic solver's own unknowns reach 10⁻¹¹) reads back at its rounding floor.
+Residuals ResidualsOfPositions(const State& state);
+
+// K_N·ε·L in P·d (ε the double precision, L the largest entry of the cell matrix): the force
+// of one rounding of a stored position. States read back at about 6 of them (measured on the
+// stopping states, docs/quasistatic.md), whatever their solver reached.
+double RoundingFloor(const State& state);
+// A residual below this many RoundingFloor is said to be at the rounding floor, in the messages
+// of the commands that read or write states (`probe`'s refusal, `equilibrate`'s warning); the
+// checks themselves compare with the tolerance.
+constexpr double kRoundingFloorFactor = 30;
+
 double SlidingFraction(const State& state);
 
 }  // namespace granprobe

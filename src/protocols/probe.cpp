@@ -179,10 +179,6 @@ std::string ProbeRunSummary::BriefReport() const {
   return os.str();
 }
 
-// The input residual below which a refused state is said to be at the rounding floor of its
-// stored positions, in units of K_N·ε·L (L the largest entry of the cell matrix).
-constexpr double kRoundingFloorFactor = 30;
-
 ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bool compute_moduli) {
   options.Validate();
   state.Validate();
@@ -207,10 +203,9 @@ ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bo
     const std::string what = "state " + options.state_id + " is not in equilibrium to --tol " + Format("%.3g", tol) +
                              ": " + Format("max|F| %.3g P.d, max|M| %.3g P.d^2", r0.max_force, r0.max_moment);
     // A state equilibrated further than its stored positions can hold reads back with the
-    // forces of their rounding: K_N·ε per unit of the coordinates' size (the cell's), about 6
-    // of those on the stopping states measured (docs/quasistatic.md). Equilibrating it again
-    // need not lower that; the polish, on the solver's own unknowns, does.
-    const double floor = s0.params.kn * std::numeric_limits<double>::epsilon() * s0.cell.h().cwiseAbs().maxCoeff();
+    // forces of their rounding (RoundingFloor). Equilibrating it again need not lower that;
+    // the polish, on the solver's own unknowns, does.
+    const double floor = RoundingFloor(s0);
     const bool at_floor = r0.Max() < kRoundingFloorFactor * floor;
     Require(options.polish,
             what + (at_floor ? Format(" (pass --polish: this is within %g K_N.eps.L = %.3g P.d, the rounding floor of its "
