@@ -104,13 +104,32 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
   const std::string in = DemState();
   const std::string dir = std::filesystem::path(in).parent_path();
   struct Case {
-    std::string name, tol;
-    bool warned;
+    std::string name, input, tol;
+    bool warned, relaxed_again;
   };
-  for (const Case& c : {Case{"eq_held", "1e-9", false}, Case{"eq_floor", "2e-12", true}}) {
+  // eq_moved: an equilibrated state with one disk (not a rattler) moved by 4·10⁻¹⁰ d and its
+  // stored forces left as they were. The quasistatic engine's polish, which tests the stored
+  // forces first, finds it in equilibrium (their normals turned by less than the tolerance);
+  // it reads back at K_N times the move, and the second relaxation, from the forces of the
+  // positions, takes it below the tolerance.
+  const std::string moved = dir + "/moved.h5";
+  {
+    const auto r = RunCli("equilibrate " + in + " -o " + dir + "/eq_start.h5 --engine quasistatic --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    State st = ReadState(dir + "/eq_start.h5");
+    const std::vector<bool> rattler = FindRattlers(st);
+    const int i = static_cast<int>(std::find(rattler.begin(), rattler.end(), false) - rattler.begin());
+    st.s[i][0] += 4e-10 / st.cell.h()(0, 0);
+    WriteState(st, moved);
+    const State m = ReadState(moved);
+    ASSERT_LT(ComputeResiduals(m, FindRattlers(m)).Max(), 1e-9);  // the stored forces'
+    ASSERT_GT(ResidualsOfPositions(m).Max(), 1e-7);                // the positions'
+  }
+  for (const Case& c : {Case{"eq_held", in, "1e-9", false, false}, Case{"eq_floor", in, "2e-12", true, false},
+                        Case{"eq_moved", moved, "1e-9", false, true}}) {
     SCOPED_TRACE(c.name);
     const std::string out = dir + "/" + c.name + ".h5";
-    const auto r = RunCli("equilibrate " + in + " -o " + out + " --engine quasistatic --tol " + c.tol + " --json");
+    const auto r = RunCli("equilibrate " + c.input + " -o " + out + " --engine quasistatic --tol " + c.tol + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     const State st = ReadState(out);
@@ -119,6 +138,7 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     std::printf("%s: solver %.3g, stored positions %.3g, rounding floor %.3g, relaxed again %d\n", c.name.c_str(),
                 solver, stored, RoundingFloor(st), j["relaxed_again"].get<bool>());
     EXPECT_EQ(j["stored_max_residual"].get<double>(), stored);
+    EXPECT_EQ(j["relaxed_again"].get<bool>(), c.relaxed_again);
     const auto info = nlohmann::json::parse(RunCli("info " + out + " --json").out);
     EXPECT_EQ(std::max(info["reevaluated_residuals"]["max_force"].get<double>(),
                        info["reevaluated_residuals"]["max_moment"].get<double>()),

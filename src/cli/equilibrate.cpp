@@ -9,6 +9,7 @@
 #include "src/cli/dem_run.h"
 #include "src/io/output_path.h"
 #include "src/io/state_file.h"
+#include "src/model/contacts.h"
 #include "src/model/error.h"
 #include "src/model/observables.h"
 #include "src/protocols/equilibrate.h"
@@ -59,7 +60,10 @@ void RunEquilibrate(EquilibrateArgs& a) {
     again.tol = 0.1 * a.options.tol;
     AdvanceOptions adv_again;
     adv_again.check_every = adv.check_every;
+    // From the forces of the stored positions, as the file is read: the quasistatic engine
+    // takes a state's stored forces as its reference, and would find these in equilibrium.
     State next = st;
+    EvaluateContacts(next);
     if (Equilibrate(next, *engine, again, adv_again).ok()) {
       const Residuals r = ResidualsOfPositions(next);
       if (r.Max() < stored.Max()) st = std::move(next), stored = r, relaxed_again = true;
