@@ -2,6 +2,9 @@
 #include <iostream>
 
 #include <malloc.h>
+#include <sys/mman.h>
+#include <cstdint>
+#include <cstdlib>
 
 #include <CLI/CLI.hpp>
 #ifdef _OPENMP
@@ -11,6 +14,32 @@
 #include "src/cli/commands.h"
 #include "src/cli/common.h"
 #include "src/model/error.h"
+
+namespace {
+
+// The heap on transparent huge pages (2 MB), where the kernel gives them on request (THP
+// "madvise", Debian's default): a 5600-disk probe touches about 80 MB of heap, 20 000 page
+// faults of 4 kB, and its factor, Jacobians and Krylov basis are swept many times per
+// iteration. The heap is grown once by kHeapReserve (virtual: nothing is touched), marked
+// MADV_HUGEPAGE, and freed: it stays the heap's top chunk (below the trim threshold), and the
+// allocations carved from it fault in 2 MB at a time: 1 700–2 100 faults instead of 21 000,
+// and about 0.09 s off every 5600-disk probe (11 % of α = 90° at 1.4 at --tol 5e-3, 3 % at
+// 10⁻⁹; docs/performance.md, thirteenth session). No effect on results.
+// Glibc's own switch, GLIBC_TUNABLES=glibc.malloc.hugetlb=1, is read at start-up only.
+void ReserveHugePageHeap() {
+#if !defined(__SANITIZE_ADDRESS__)
+  constexpr std::size_t kHeapReserve = std::size_t{512} << 20;  // below both thresholds
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  char* p = static_cast<char*>(std::malloc(kHeapReserve));
+  if (!p) return;
+  const std::uintptr_t a = (reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t b = (reinterpret_cast<std::uintptr_t>(p) + kHeapReserve) & ~(kHuge - 1);
+  if (b > a) madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);  // advice: failure is harmless
+  std::free(p);
+#endif
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace granprobe;
@@ -24,9 +53,11 @@ int main(int argc, char** argv) {
   // The quasistatic engine frees and reallocates its factor, Jacobians and Krylov basis (a few
   // MB each) whenever the contact network changes; glibc would return them to the kernel
   // (mmap/munmap, heap trimming) and fault the same pages in again: 28 000 page faults on the
-  // 5600-disk alpha = 90 probe. Kept in the heap instead (docs/performance.md, issue 12).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  // 5600-disk alpha = 90 probe. Kept in the heap instead (docs/performance.md, issue 12), on
+  // huge pages where the kernel allows them.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  ReserveHugePageHeap();
   CLI::App app{"granprobe — incremental response of dense 2D granular packings"};
   app.require_subcommand(1);
   app.set_version_flag("--version", GRANPROBE_VERSION);
