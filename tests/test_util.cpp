@@ -7,6 +7,8 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <string>
+#include <vector>
 #include <hdf5.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -105,11 +107,35 @@ CliResult RunCli(const std::string& args) {
   return r;
 }
 
+namespace {
+
+// The directories TempDir made, removed when the test process that made them exits
+// (GRANPROBE_KEEP_TEST_FILES=1 keeps them, to look at a failure). A forked child leaves
+// them: it ends with _exit, or is another process.
+struct TempDirRegistry {
+  pid_t owner = ::getpid();
+  std::vector<std::filesystem::path> dirs;
+  ~TempDirRegistry() {
+    const char* keep = std::getenv("GRANPROBE_KEEP_TEST_FILES");
+    if (::getpid() != owner || (keep && std::string(keep) == "1")) return;
+    std::error_code ec;
+    for (const auto& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+};
+
+TempDirRegistry& TempDirs() {
+  static TempDirRegistry registry;
+  return registry;
+}
+
+}  // namespace
+
 std::string TempDir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("granprobe_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  TempDirs().dirs.push_back(dir);
   return dir.string();
 }
 

@@ -32,7 +32,8 @@ struct CliResult {
 // Runs the granprobe executable with `args` (a shell-quoted string).
 CliResult RunCli(const std::string& args);
 
-// A fresh empty temporary directory for a test.
+// A fresh empty temporary directory for a test, removed when the test process exits
+// (GRANPROBE_KEEP_TEST_FILES=1 keeps it).
 std::string TempDir(const std::string& name);
 
 // Flips one bit of the byte at `offset` in the data of HDF5 dataset `dataset` of the file
