@@ -27,6 +27,47 @@ struct EquilibrateArgs {
   EngineArgs engine;
 };
 
+// The output as `probe` will read it: contacts re-evaluated from the stored positions. A state
+// relaxed to the tolerance in its engine's unknowns can read back above it, by the forces of
+// its positions' rounding (RoundingFloor). Then it is relaxed once more, from the forces of its
+// positions (the quasistatic polish tests the stored forces first, and would find it in
+// equilibrium), to a tenth of the tolerance, and kept if it reads back lower.
+struct ReadBack {
+  Residuals residuals;
+  bool relaxed_again = false;
+};
+
+ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& options, int check_every) {
+  ReadBack out{ResidualsOfPositions(st)};
+  if (out.residuals.Below(options.tol)) return out;
+  EquilibrateOptions again = options;
+  again.tol = 0.1 * options.tol;
+  AdvanceOptions adv;
+  adv.check_every = check_every;
+  State next = st;
+  EvaluateContacts(next);
+  if (!Equilibrate(next, engine, again, adv).ok()) return out;
+  const Residuals r = ResidualsOfPositions(next);
+  if (r.Max() < out.residuals.Max()) st = std::move(next), out = {r, true};
+  return out;
+}
+
+// One warning line: the residual the file reads back at, and whether that is its rounding floor.
+void WarnAboveTolerance(const State& st, const Residuals& stored, const std::string& output, double tol) {
+  char what[512];
+  std::snprintf(what, sizeof what,
+                "equilibrate: warning: %s reads back at max|F| %.3g P.d, max|M| %.3g P.d^2, stress error %.3g P "
+                "(contacts re-evaluated from its stored positions), above --tol %.3g",
+                output.c_str(), stored.max_force, stored.max_moment, stored.max_stress_error, tol);
+  char floor[256] = "";
+  if (const double f = kRoundingFloorFactor * RoundingFloor(st); stored.Max() < f)
+    std::snprintf(floor, sizeof floor,
+                  ": within %g K_N.eps.L = %.3g P.d, the rounding floor of its stored positions (probe --polish "
+                  "starts from it)",
+                  kRoundingFloorFactor, f);
+  std::cerr << what << floor << "\n";
+}
+
 void RunEquilibrate(EquilibrateArgs& a) {
   if (!a.stress.empty()) a.options.stress = ParseTriple(a.stress, "--stress");
   a.options.Validate();
@@ -49,40 +90,10 @@ void RunEquilibrate(EquilibrateArgs& a) {
     const std::string note = SaveFailureState(st, ckpt, *written);
     throw SolverFailure("equilibrate: " + s.BriefReport() + " (" + note + ")");
   }
-  // The file is read back with its contacts re-evaluated from the stored positions (`probe`'s
-  // input check): a state relaxed to the tolerance in its solver's unknowns can read back
-  // above it, by the forces of the positions' rounding. Then it is relaxed once more, to a
-  // tenth of the tolerance, and kept if it reads back lower; what remains above is reported.
-  Residuals stored = ResidualsOfPositions(st);
-  bool relaxed_again = false;
-  if (!stored.Below(a.options.tol)) {
-    EquilibrateOptions again = a.options;
-    again.tol = 0.1 * a.options.tol;
-    AdvanceOptions adv_again;
-    adv_again.check_every = adv.check_every;
-    // From the forces of the stored positions, as the file is read: the quasistatic engine
-    // takes a state's stored forces as its reference, and would find these in equilibrium.
-    State next = st;
-    EvaluateContacts(next);
-    if (Equilibrate(next, *engine, again, adv_again).ok()) {
-      const Residuals r = ResidualsOfPositions(next);
-      if (r.Max() < stored.Max()) st = std::move(next), stored = r, relaxed_again = true;
-    }
-  }
-  if (!stored.Below(a.options.tol)) {
-    char what[512];
-    std::snprintf(what, sizeof what,
-                  "equilibrate: warning: %s reads back at max|F| %.3g P.d, max|M| %.3g P.d^2, stress error %.3g P "
-                  "(contacts re-evaluated from its stored positions), above --tol %.3g",
-                  a.output.c_str(), stored.max_force, stored.max_moment, stored.max_stress_error, a.options.tol);
-    char floor[256] = "";
-    if (const double f = kRoundingFloorFactor * RoundingFloor(st); stored.Max() < f)
-      std::snprintf(floor, sizeof floor,
-                    ": within %g K_N.eps.L = %.3g P.d, the rounding floor of its stored positions (probe --polish "
-                    "starts from it)",
-                    kRoundingFloorFactor, f);
-    std::cerr << what << floor << "\n";
-  }
+  const ReadBack back = RelaxAsRead(st, *engine, a.options, adv.check_every);
+  const Residuals& stored = back.residuals;
+  const bool relaxed_again = back.relaxed_again;
+  if (!stored.Below(a.options.tol)) WarnAboveTolerance(st, stored, a.output, a.options.tol);
   st.provenance = MakeProvenance(st.provenance.seed);
   WriteState(st, a.output);
   std::filesystem::remove(ckpt);
@@ -102,9 +113,9 @@ void RunEquilibrate(EquilibrateArgs& a) {
     j["status"] = "converged";
     PrintJson(j);
   } else {
-    char back[96];
-    std::snprintf(back, sizeof back, " (reads back at %.3g%s)", stored.Max(), relaxed_again ? ", relaxed again" : "");
-    std::cout << "equilibrated: " << s.BriefReport() << " -> " << a.output << back << "\n";
+    char tail[96];
+    std::snprintf(tail, sizeof tail, " (reads back at %.3g%s)", stored.Max(), relaxed_again ? ", relaxed again" : "");
+    std::cout << "equilibrated: " << s.BriefReport() << " -> " << a.output << tail << "\n";
   }
 }
 
