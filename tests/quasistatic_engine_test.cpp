@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -98,14 +99,15 @@ TEST(QuasistaticEngine, EquilibrateQsMethod) {
 
 // A state relaxed further than its stored positions can hold (issue 12): `equilibrate` reads
 // its output back as `probe` will (contacts re-evaluated from the positions), relaxes once
-// more to a tenth of the tolerance, and warns with what remains: the rounding floor. Its JSON
-// and `info` give that residual; below the tolerance nothing is said.
+// more when that is above the tolerance, and warns with what remains: the rounding floor. Its
+// JSON and `info` give that residual; below the tolerance nothing is said.
 TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
   const std::string in = DemState();
   const std::string dir = std::filesystem::path(in).parent_path();
   struct Case {
     std::string name, input, tol;
-    bool warned, relaxed_again;
+    bool warned;
+    std::optional<bool> relaxed_again;  // at the floor, a rounding outcome either way
   };
   // eq_moved: an equilibrated state with one disk (not a rattler) moved by 4·10⁻¹⁰ d and its
   // stored forces left as they were. The quasistatic engine's polish, which tests the stored
@@ -125,7 +127,7 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     ASSERT_LT(ComputeResiduals(m, FindRattlers(m)).Max(), 1e-9);  // the stored forces'
     ASSERT_GT(ResidualsOfPositions(m).Max(), 1e-7);                // the positions'
   }
-  for (const Case& c : {Case{"eq_held", in, "1e-9", false, false}, Case{"eq_floor", in, "2e-12", true, false},
+  for (const Case& c : {Case{"eq_held", in, "1e-9", false, false}, Case{"eq_floor", in, "2e-12", true, std::nullopt},
                         Case{"eq_moved", moved, "1e-9", false, true}}) {
     SCOPED_TRACE(c.name);
     const std::string out = dir + "/" + c.name + ".h5";
@@ -138,7 +140,7 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     std::printf("%s: solver %.3g, stored positions %.3g, rounding floor %.3g, relaxed again %d\n", c.name.c_str(),
                 solver, stored, RoundingFloor(st), j["relaxed_again"].get<bool>());
     EXPECT_EQ(j["stored_max_residual"].get<double>(), stored);
-    EXPECT_EQ(j["relaxed_again"].get<bool>(), c.relaxed_again);
+    if (c.relaxed_again) EXPECT_EQ(j["relaxed_again"].get<bool>(), *c.relaxed_again);
     const auto info = nlohmann::json::parse(RunCli("info " + out + " --json").out);
     EXPECT_EQ(std::max(info["reevaluated_residuals"]["max_force"].get<double>(),
                        info["reevaluated_residuals"]["max_moment"].get<double>()),

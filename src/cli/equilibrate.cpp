@@ -1,5 +1,6 @@
 // `granprobe equilibrate STATE -o OUT [--stress s11,s22,s12] [--fixed-cell] [--tol 1e-4]
 //  [--engine dem]`: relax a state to static equilibrium (DESIGN.md §2).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -31,17 +32,20 @@ struct EquilibrateArgs {
 // relaxed to the tolerance in its engine's unknowns can read back above it, by the forces of
 // its positions' rounding (RoundingFloor). Then it is relaxed once more, from the forces of its
 // positions (the quasistatic polish tests the stored forces first, and would find it in
-// equilibrium), to a tenth of the tolerance, and kept if it reads back lower.
+// equilibrium), and kept if it reads back lower. That relaxation aims at a tenth of the
+// tolerance, but not below twice the residual the engine reached (`reached`, its own rounding
+// floor when the tolerance is near it: a polish aiming below that fails slowly), nor above half
+// the tolerance.
 struct ReadBack {
   Residuals residuals;
   bool relaxed_again = false;
 };
 
-ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& options, int check_every) {
+ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& options, double reached, int check_every) {
   ReadBack out{ResidualsOfPositions(st)};
   if (out.residuals.Below(options.tol)) return out;
   EquilibrateOptions again = options;
-  again.tol = 0.1 * options.tol;
+  again.tol = std::max(0.1 * options.tol, std::min(0.5 * options.tol, 2 * reached));
   AdvanceOptions adv;
   adv.check_every = check_every;
   State next = st;
@@ -90,7 +94,7 @@ void RunEquilibrate(EquilibrateArgs& a) {
     const std::string note = SaveFailureState(st, ckpt, *written);
     throw SolverFailure("equilibrate: " + s.BriefReport() + " (" + note + ")");
   }
-  const ReadBack back = RelaxAsRead(st, *engine, a.options, adv.check_every);
+  const ReadBack back = RelaxAsRead(st, *engine, a.options, s.residuals.Max(), adv.check_every);
   const Residuals& stored = back.residuals;
   const bool relaxed_again = back.relaxed_again;
   if (!stored.Below(a.options.tol)) WarnAboveTolerance(st, stored, a.output, a.options.tol);
