@@ -110,10 +110,9 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     std::optional<bool> relaxed_again;  // at the floor, a rounding outcome either way
   };
   // eq_moved: an equilibrated state with one disk (not a rattler) moved by 4·10⁻¹⁰ d and its
-  // stored forces left as they were. The quasistatic engine's polish, which tests the stored
-  // forces first, finds it in equilibrium (their normals turned by less than the tolerance);
-  // it reads back at K_N times the move, and the second relaxation, from the forces of the
-  // positions, takes it below the tolerance.
+  // stored forces left as they were: they pass the tolerance (their normals turned by less),
+  // its positions do not (K_N times the move). The quasistatic polish tests the forces of the
+  // positions, so the engine itself takes it below the tolerance.
   const std::string moved = dir + "/moved.h5";
   {
     const auto r = RunCli("equilibrate " + in + " -o " + dir + "/eq_start.h5 --engine quasistatic --quiet");
@@ -128,7 +127,7 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     ASSERT_GT(ResidualsOfPositions(m).Max(), 1e-7);                // the positions'
   }
   for (const Case& c : {Case{"eq_held", in, "1e-9", false, false}, Case{"eq_floor", in, "2e-12", true, std::nullopt},
-                        Case{"eq_moved", moved, "1e-9", false, true}}) {
+                        Case{"eq_moved", moved, "1e-9", false, false}}) {
     SCOPED_TRACE(c.name);
     const std::string out = dir + "/" + c.name + ".h5";
     const auto r = RunCli("equilibrate " + c.input + " -o " + out + " --engine quasistatic --tol " + c.tol + " --json");

@@ -450,8 +450,10 @@ StepResult Polish(const State& state, const QuasistaticOptions& options) {
     c.stress_target[a] = c.stress_controlled[a] ? state.control.value[a] : 0.0;
   }
   const std::vector<bool> rattler = FindRattlers(state);
-  const Residuals res = ComputeResiduals(state, rattler);
-  if (res.Below(options.tol)) {
+  // In equilibrium as the solver sees the state: forces from its positions (its unknowns are
+  // increments about them), not the stored ones, which may be those of positions before
+  // their rounding (ResidualsOfPositions).
+  if (ResidualsOfPositions(state).Below(options.tol)) {
     StepResult r;
     r.state = state;
     r.summary.status = StepSummary::Status::kConverged;

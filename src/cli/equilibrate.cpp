@@ -10,7 +10,6 @@
 #include "src/cli/dem_run.h"
 #include "src/io/output_path.h"
 #include "src/io/state_file.h"
-#include "src/model/contacts.h"
 #include "src/model/error.h"
 #include "src/model/observables.h"
 #include "src/protocols/equilibrate.h"
@@ -30,9 +29,8 @@ struct EquilibrateArgs {
 
 // The output as `probe` will read it: contacts re-evaluated from the stored positions. A state
 // relaxed to the tolerance in its engine's unknowns can read back above it, by the forces of
-// its positions' rounding (RoundingFloor). Then it is relaxed once more, from the forces of its
-// positions (the quasistatic polish tests the stored forces first, and would find it in
-// equilibrium), and kept if it reads back lower. That relaxation aims at a tenth of the
+// its positions' rounding (RoundingFloor). Then it is relaxed once more, and kept if it reads
+// back lower. That relaxation aims at a tenth of the
 // tolerance, but not below twice the residual the engine reached (`reached`, its own rounding
 // floor when the tolerance is near it: a polish aiming below that fails slowly), nor above half
 // the tolerance.
@@ -49,7 +47,6 @@ ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& option
   AdvanceOptions adv;
   adv.check_every = check_every;
   State next = st;
-  EvaluateContacts(next);
   if (!Equilibrate(next, engine, again, adv).ok()) return out;
   const Residuals r = ResidualsOfPositions(next);
   if (r.Max() < out.residuals.Max()) st = std::move(next), out = {r, true};
