@@ -405,6 +405,17 @@ FactorInfo FactorShiftedHessian(const ResidualSystem& sys, std::uint64_t system_
   return fi;
 }
 
+// The element of each contact in H, as FactorReusable compares them: closed, sliding off its
+// stiff side, on its stiff side (the kink mask).
+std::vector<signed char> ContactElements(const Evaluation& eh, const std::vector<char>& mask) {
+  std::vector<signed char> elements(eh.contacts.size());
+  for (size_t k = 0; k < elements.size(); ++k) {
+    const ContactEvaluation& ce = eh.contacts[k];
+    elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
+  }
+  return elements;
+}
+
 // The kept factor serves iteration `it` of the sub-step: the same dof layout and, within the
 // system it was computed for, at most max(refactor_changes_min, refactor_changes_fraction ×
 // contacts) contact elements changed. A factor of another system of the same layout (the
@@ -992,11 +1003,7 @@ SubstepResult SolveSubstepVariational(const State& reference, const std::vector<
     Evaluation eh;
     const TangentBlocks tangent_blocks = EvaluateTangent(*sys, x, tangent, ev, mask, ls, &eh, &jac);
     // The element of each contact in H: a factor of the same system with few changes is kept.
-    std::vector<signed char> elements(eh.contacts.size());
-    for (size_t k = 0; k < elements.size(); ++k) {
-      const ContactEvaluation& ce = eh.contacts[k];
-      elements[k] = static_cast<signed char>(ce.active | (ce.sliding && !mask[k]) << 1 | mask[k] << 2);
-    }
+    const std::vector<signed char> elements = ContactElements(eh, mask);
     bool reuse = FactorReusable(ls, *sys, system_id, elements, it, first_krylov, o);
     // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
     std::vector<int> weak;
