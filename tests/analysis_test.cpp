@@ -359,6 +359,73 @@ TEST(ProbeRecords, RepeatedDirectionIndicesAcrossSetsAreDistinctPaths) {
   EXPECT_THROW(AssignPaths(data), InputError);
 }
 
+// The analysis keeps only the sliding rows its fabric uses (each path's largest converged
+// amplitude), streamed from the table; the other rows are still matched and checked.
+TEST(ProbeRecords, FabricRowsAreKeptFromAStreamedTable) {
+  ProbeData data;
+  auto rec = [&](int dir, double k, int n_sliding, bool converged) {
+    AnalysisRecord a;
+    a.probe.state = "q";
+    a.probe.solver = "quasistatic";
+    a.probe.label = dir == 0 ? "a000" : "a090";
+    a.probe.direction = dir;
+    a.probe.k = k;
+    a.probe.dsig = dir == 0 ? Vec3(k, 0, 0) : Vec3(0, k, 0);
+    a.probe.n_sliding = n_sliding;
+    a.kind = ProbeKind::kInPlane;
+    a.set = "inplane";
+    a.converged = converged;
+    data.records.push_back(a);
+  };
+  rec(0, 1, 1, true);   // record 0
+  rec(0, 2, 2, true);   // record 1: a000's largest converged amplitude
+  rec(1, 1, 1, true);   // record 2: a090's largest converged amplitude
+  rec(1, 2, 3, false);  // record 3: not converged
+  AssignPaths(data);
+  std::vector<SlidingRecord> rows;
+  auto row = [&](int dir, double k, int i) {
+    SlidingRecord r;
+    r.state = "q", r.direction = dir, r.k = k, r.i = i, r.j = i + 1;
+    r.normal_angle = 10.0 * i, r.slip = 1e-6 * i, r.fn = 0.5;
+    rows.push_back(r);
+  };
+  row(0, 1, 0), row(0, 2, 1), row(0, 2, 2), row(1, 1, 3), row(1, 2, 4), row(1, 2, 5), row(1, 2, 6);
+  row(1, 3, 7);  // an amplitude without a record
+
+  ProbeData all = data;
+  AttachSliding(all, 0, rows, SlidingRows::kAll);
+  EXPECT_EQ(all.sliding_record, (std::vector<int>{0, 1, 1, 2, 3, 3, 3}));
+
+  const std::string path = testing::TempDir("analysis_sliding") + "/p.sliding.csv";
+  WriteSlidingTable(path, rows);
+  ProbeData fabric = data;
+  AttachSlidingTable(fabric, 0, path, SlidingRows::kFabric);
+  EXPECT_EQ(fabric.sliding_record, (std::vector<int>{1, 1, 2}));
+  ASSERT_EQ(fabric.sliding.size(), 3u);
+  EXPECT_EQ(fabric.sliding[0].i, 1);
+  EXPECT_EQ(fabric.sliding[2].i, 3);
+  EXPECT_DOUBLE_EQ(fabric.sliding[2].normal_angle, 30.0);
+  EXPECT_DOUBLE_EQ(fabric.sliding[2].slip, 3e-6);
+  // The unmatched row is reported either way; the rows only left out are not.
+  ASSERT_EQ(all.warnings.size(), 1u);
+  EXPECT_EQ(fabric.warnings, all.warnings);
+  EXPECT_NE(fabric.warnings[0].find("1 sliding rows of table 1 match no probe record"), std::string::npos)
+      << fabric.warnings[0];
+
+  // A corrupt line of the streamed table is named.
+  {
+    std::ofstream f(path, std::ios::app);
+    f << "q,1,3,8,nine,0,0,0\n";
+  }
+  ProbeData bad = data;
+  try {
+    AttachSlidingTable(bad, 0, path, SlidingRows::kFabric);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("p.sliding.csv:10: column 5 is not a number"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ProbeRecords, MissingColumnIsNamed) {
   const std::string dir = testing::TempDir("analysis_records");
   const std::string path = dir + "/p.csv";

@@ -163,79 +163,104 @@ void AssignPaths(ProbeData& data) {
   }
 }
 
-void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>& rows) {
-  // Candidate paths per (state, direction), in table order.
-  std::map<std::pair<std::string, int>, std::vector<int>> candidates;
-  for (int p = 0; p < static_cast<int>(data.paths.size()); ++p)
-    if (data.paths[p].table == table)
-      candidates[{data.paths[p].state, data.paths[p].direction}].push_back(p);
-  // Contiguous blocks of rows with one (state, direction).
-  std::map<std::pair<std::string, int>, int> blocks_seen;
-  int dropped = 0, mismatched = 0;
-  size_t i = 0;
-  while (i < rows.size()) {
-    size_t j = i;
-    while (j < rows.size() && rows[j].state == rows[i].state &&
-           rows[j].direction == rows[i].direction)
-      ++j;
-    const std::pair<std::string, int> key{rows[i].state, rows[i].direction};
-    const int block = blocks_seen[key]++;
-    auto c = candidates.find(key);
-    // Paths with sliding contacts, in order: the block-th of them owns this block.
-    int owner = -1;
-    if (c != candidates.end()) {
-      if (c->second.size() == 1) {
-        owner = block == 0 ? c->second[0] : -1;
-      } else {
-        int seen = 0;
-        for (int p : c->second) {
-          bool any = false;
-          for (int r : data.paths[p].records) any |= data.records[r].probe.n_sliding > 0;
-          if (any && seen++ == block) {
-            owner = p;
-            break;
-          }
+SlidingAttacher::SlidingAttacher(ProbeData& data, int table, SlidingRows keep)
+    : data_(data), table_(table), kept_(data.records.size(), keep == SlidingRows::kAll) {
+  for (int p = 0; p < static_cast<int>(data.paths.size()); ++p) {
+    const ProbePath& path = data.paths[p];
+    if (path.table != table) continue;
+    candidates_[{path.state, path.direction}].push_back(p);
+    if (keep == SlidingRows::kFabric) {
+      // The records are in increasing k (AssignPaths): the last converged one.
+      for (auto r = path.records.rbegin(); r != path.records.rend(); ++r)
+        if (data.records[*r].converged) {
+          kept_[*r] = 1;
+          break;
+        }
+    }
+  }
+}
+
+void SlidingAttacher::Add(const SlidingRecord& row) {
+  if (!block_.empty() && (row.state != block_.front().state || row.direction != block_.front().direction))
+    AttachBlock();
+  block_.push_back(row);
+}
+
+void SlidingAttacher::Finish() {
+  if (!block_.empty()) AttachBlock();
+  if (dropped_ > 0)
+    data_.warnings.push_back(std::to_string(dropped_) + " sliding rows of table " + std::to_string(table_ + 1) +
+                             " match no probe record and were ignored");
+  if (mismatched_ > 0)
+    data_.warnings.push_back(
+        std::to_string(mismatched_) + " sliding rows of table " + std::to_string(table_ + 1) +
+        " could not be attached unambiguously (direction index shared by several sets, counts "
+        "differ from n_sliding) and were ignored");
+}
+
+void SlidingAttacher::AttachBlock() {
+  const std::pair<std::string, int> key{block_.front().state, block_.front().direction};
+  const int block = blocks_seen_[key]++;
+  auto c = candidates_.find(key);
+  // Paths with sliding contacts, in order: the block-th of them owns this block.
+  int owner = -1;
+  if (c != candidates_.end()) {
+    if (c->second.size() == 1) {
+      owner = block == 0 ? c->second[0] : -1;
+    } else {
+      int seen = 0;
+      for (int p : c->second) {
+        bool any = false;
+        for (int r : data_.paths[p].records) any |= data_.records[r].probe.n_sliding > 0;
+        if (any && seen++ == block) {
+          owner = p;
+          break;
         }
       }
     }
-    if (owner < 0) {
-      dropped += static_cast<int>(j - i);
-      i = j;
+  }
+  if (owner < 0) {
+    dropped_ += static_cast<int>(block_.size());
+    block_.clear();
+    return;
+  }
+  std::map<double, int> by_k;
+  for (int r : data_.paths[owner].records) by_k[data_.records[r].probe.k] = r;
+  std::map<int, int> count;
+  std::vector<std::pair<size_t, int>> attach;
+  for (size_t s = 0; s < block_.size(); ++s) {
+    auto r = by_k.find(block_[s].k);
+    if (r == by_k.end()) {
+      ++dropped_;
       continue;
     }
-    std::map<double, int> by_k;
-    for (int r : data.paths[owner].records) by_k[data.records[r].probe.k] = r;
-    std::map<int, int> count;
-    std::vector<std::pair<size_t, int>> attach;
-    for (size_t s = i; s < j; ++s) {
-      auto r = by_k.find(rows[s].k);
-      if (r == by_k.end()) {
-        ++dropped;
-        continue;
-      }
-      attach.emplace_back(s, r->second);
-      ++count[r->second];
-    }
-    bool consistent = true;
-    for (auto [r, n] : count) consistent &= data.records[r].probe.n_sliding == n;
-    if (!consistent && c->second.size() > 1) {
-      mismatched += static_cast<int>(j - i);
-    } else {
-      for (auto [s, r] : attach) {
-        data.sliding.push_back(rows[s]);
-        data.sliding_record.push_back(r);
-      }
-    }
-    i = j;
+    attach.emplace_back(s, r->second);
+    ++count[r->second];
   }
-  if (dropped > 0)
-    data.warnings.push_back(std::to_string(dropped) + " sliding rows of table " +
-                            std::to_string(table + 1) + " match no probe record and were ignored");
-  if (mismatched > 0)
-    data.warnings.push_back(
-        std::to_string(mismatched) + " sliding rows of table " + std::to_string(table + 1) +
-        " could not be attached unambiguously (direction index shared by several sets, counts "
-        "differ from n_sliding) and were ignored");
+  bool consistent = true;
+  for (auto [r, n] : count) consistent &= data_.records[r].probe.n_sliding == n;
+  if (!consistent && c->second.size() > 1) {
+    mismatched_ += static_cast<int>(block_.size());
+  } else {
+    for (auto [s, r] : attach) {
+      if (!kept_[r]) continue;
+      data_.sliding.push_back(block_[s]);
+      data_.sliding_record.push_back(r);
+    }
+  }
+  block_.clear();
+}
+
+void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>& rows, SlidingRows keep) {
+  SlidingAttacher attacher(data, table, keep);
+  for (const SlidingRecord& r : rows) attacher.Add(r);
+  attacher.Finish();
+}
+
+void AttachSlidingTable(ProbeData& data, int table, const std::string& path, SlidingRows keep) {
+  SlidingAttacher attacher(data, table, keep);
+  ForEachSlidingRow(path, [&attacher](const SlidingRecord& r) { attacher.Add(r); });
+  attacher.Finish();
 }
 
 }  // namespace granprobe

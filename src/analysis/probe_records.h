@@ -8,7 +8,9 @@
 // and the stress increment; so direction indices that repeat across sets of one state are
 // distinct paths. Within a path each amplitude k appears once.
 #pragma once
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/io/probe_table.h"
@@ -56,11 +58,42 @@ ProbeKind ClassifyProbe(const std::string& set, const std::string& label, const 
 // Groups records into paths (sorted by k); InputError on a repeated (path, k).
 void AssignPaths(ProbeData& data);
 
+// Which sliding rows are kept when they are attached to their records.
+enum class SlidingRows {
+  kAll,     // every row that matches a record
+  kFabric,  // only the rows of each path's largest converged amplitude, the ones the sliding
+            // fabric uses (point_analysis.h); the others are matched and checked as with
+            // kAll, then dropped without a warning
+};
+
 // Attaches the rows of a sliding table read for input table `table` to their records
 // (state, direction, k). When several paths of that table share (state, direction), the
 // table's contiguous blocks of rows are given to them in table order, and every block is
 // checked against the records' n_sliding; rows that cannot be attached are dropped with a
-// warning.
-void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>& rows);
+// warning. Call after AssignPaths.
+void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>& rows,
+                   SlidingRows keep = SlidingRows::kAll);
+// The same for the table at `path`, streamed (ForEachSlidingRow): only one block of rows is
+// held at a time, besides the rows kept.
+void AttachSlidingTable(ProbeData& data, int table, const std::string& path, SlidingRows keep);
+
+// What both run on: rows given one at a time in table order (Add), one contiguous block of
+// (state, direction) buffered; Finish attaches the last block and adds the warnings.
+class SlidingAttacher {
+ public:
+  SlidingAttacher(ProbeData& data, int table, SlidingRows keep);
+  void Add(const SlidingRecord& row);
+  void Finish();
+
+ private:
+  void AttachBlock();
+  ProbeData& data_;
+  int table_;
+  std::map<std::pair<std::string, int>, std::vector<int>> candidates_;  // paths per (state, direction), in order
+  std::map<std::pair<std::string, int>, int> blocks_seen_;
+  std::vector<char> kept_;  // per record: its rows are kept
+  std::vector<SlidingRecord> block_;
+  int dropped_ = 0, mismatched_ = 0;
+};
 
 }  // namespace granprobe

@@ -192,7 +192,7 @@ void RunAnalyze(AnalyzeArgs& a) {
   AssignPaths(data);
   for (size_t t = 0; t < in.sliding.size(); ++t)
     if (!in.sliding[t].empty())
-      AttachSliding(data, static_cast<int>(t), ReadSlidingTable(in.sliding[t]));
+      AttachSlidingTable(data, static_cast<int>(t), in.sliding[t], SlidingRows::kFabric);
   // Points: (state, solver); every state must be given.
   std::map<std::pair<std::string, std::string>, std::vector<int>> groups;
   for (int i = 0; i < static_cast<int>(data.records.size()); ++i) {

@@ -271,24 +271,39 @@ StageOutput AnalysisStage(const ReproduceConfig& c, const fs::path& probes, cons
 StageOutput PicturesStage(const json& analysis, const fs::path& points, const fs::path& sliding_csv,
                           const fs::path& dir, const StudyOptions& o, bool figures) {
   StageOutput out;
-  const std::vector<SlidingRecord> sliding = ReadSlidingTable(sliding_csv.string());
+  // Each point's fabric probe (direction, k), then the contacts that slid there: one pass
+  // over the campaign's sliding table, which is never held whole (ForEachSlidingRow).
+  struct Picked {
+    int direction = -1;
+    double k = 0;
+    std::string label;
+    std::set<std::pair<int, int>> slid;
+  };
+  std::map<std::string, Picked> picked;
+  for (const json& p : analysis.at("points")) {
+    if (p.value("solver", "") != "quasistatic") continue;
+    Picked& q = picked[p.at("state").get<std::string>()];
+    if (p.contains("fabric") && p["fabric"].contains("sliding")) {
+      q.direction = p["fabric"]["sliding"]["direction"];
+      q.k = p["fabric"]["sliding"]["k"];
+      q.label = p["fabric"]["sliding"]["label"];
+    }
+  }
+  ForEachSlidingRow(sliding_csv.string(), [&picked](const SlidingRecord& s) {
+    auto q = picked.find(s.state);
+    if (q != picked.end() && s.direction == q->second.direction && std::abs(s.k - q->second.k) < 1e-9)
+      q->second.slid.insert({std::min(s.i, s.j), std::max(s.i, s.j)});
+  });
   json summary = json::object();
   for (const json& p : analysis.at("points")) {
     const std::string id = p.at("state");
     if (p.value("solver", "") != "quasistatic") continue;
     const State st = ReadState((points / (id + ".h5")).string());
-    int direction = -1;
-    double k = 0;
-    std::string label;
-    if (p.contains("fabric") && p["fabric"].contains("sliding")) {
-      direction = p["fabric"]["sliding"]["direction"];
-      k = p["fabric"]["sliding"]["k"];
-      label = p["fabric"]["sliding"]["label"];
-    }
-    std::set<std::pair<int, int>> slid;
-    for (const SlidingRecord& s : sliding)
-      if (s.state == id && s.direction == direction && std::abs(s.k - k) < 1e-9)
-        slid.insert({std::min(s.i, s.j), std::max(s.i, s.j)});
+    const Picked& q = picked.at(id);
+    const int direction = q.direction;
+    const double k = q.k;
+    const std::string& label = q.label;
+    const std::set<std::pair<int, int>>& slid = q.slid;
     const auto rattler = FindRattlers(st);
     WriteTextAtomically(dir / (id + ".disks.csv"), [&](std::ostream& f) {
       f << std::setprecision(9) << "x,y,r,rattler\n";

@@ -105,18 +105,17 @@ void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>
   });
 }
 
-std::vector<SlidingRecord> ReadSlidingTable(const std::string& path) {
+void ForEachSlidingRow(const std::string& path, const std::function<void(const SlidingRecord&)>& row) {
   std::ifstream in(path);
   Require(static_cast<bool>(in), "cannot open sliding table: " + path);
   std::string line;
   Require(std::getline(in, line) && line == kSlidingHeader, path + ":1: not a granprobe sliding table header");
-  std::vector<SlidingRecord> out;
+  SlidingRecord r;
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.empty()) continue;
     const std::vector<std::string> f = Fields(line);
     const std::string where = path + ":" + std::to_string(lineno);
     Require(f.size() == 8, where + ": expected 8 columns");
-    SlidingRecord r;
     r.state = f[0];
     r.direction = static_cast<int>(Number(f, 1, where));
     r.k = Number(f, 2, where);
@@ -125,8 +124,13 @@ std::vector<SlidingRecord> ReadSlidingTable(const std::string& path) {
     r.normal_angle = Number(f, 5, where);
     r.slip = Number(f, 6, where);
     r.fn = Number(f, 7, where);
-    out.push_back(r);
+    row(r);
   }
+}
+
+std::vector<SlidingRecord> ReadSlidingTable(const std::string& path) {
+  std::vector<SlidingRecord> out;
+  ForEachSlidingRow(path, [&out](const SlidingRecord& r) { out.push_back(r); });
   return out;
 }
 

@@ -1,6 +1,7 @@
 // The probe table of DESIGN.md §9: one CSV row per direction × amplitude (3-vector notation,
 // stresses in P, strains raw), plus a companion table of per-contact sliding increments.
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,10 @@ struct SlidingRecord {
 void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>& records);
 // Reads a table written by WriteSlidingTable (InputError naming the file and line otherwise).
 std::vector<SlidingRecord> ReadSlidingTable(const std::string& path);
+// The same rows one at a time, in table order, without holding the table: a campaign's table
+// has a row per contact that slid at each amplitude (1.25 M rows, 99 MB of CSV, for the paper
+// preset's 5600-disk sample). `row` may throw; InputError as ReadSlidingTable.
+void ForEachSlidingRow(const std::string& path, const std::function<void(const SlidingRecord&)>& row);
 
 // δε⃗ᴱ = C⁻¹·δσ⃗ and δε⃗ᴾ = δε⃗ − δε⃗ᴱ.
 inline void DecomposeStrain(const Mat3& c, ProbeRecord& r) {
