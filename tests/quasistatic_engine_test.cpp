@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "solvers/quasistatic/quasistatic_solver.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
 #include "src/model/observables.h"
@@ -153,6 +154,40 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
       EXPECT_LT(stored, kRoundingFloorFactor * RoundingFloor(st));
     }
   }
+}
+
+// A tolerance below what double precision resolves in the solver's unknowns
+// (kIncrementFloorFactor·IncrementRoundingFloor) is refused at once, by name, with nothing
+// written; before, every sub-step stalled at 1.8–3 K_N·ε·d/P and was halved until the step
+// failed (20 s on 1400 disks at 10⁻¹², κ = 10⁴). Twice the bound is reached.
+TEST(QuasistaticEngine, RefusesAToleranceBelowTheRoundingOfItsUnknowns) {
+  const std::string in = DemState();
+  const std::string dir = std::filesystem::path(in).parent_path();
+  const State st = ReadState(in);
+  const double bound = kIncrementFloorFactor * IncrementRoundingFloor(st);
+  char below[32];
+  std::snprintf(below, sizeof below, "%.3g", 0.5 * bound);
+  const std::string eq_out = dir + "/eq_unreachable.h5";
+  const auto eq = RunCli("equilibrate " + in + " -o " + eq_out + " --engine quasistatic --quiet --tol " + below);
+  EXPECT_EQ(eq.exit_code, 2) << eq.err;
+  EXPECT_NE(eq.err.find("tol " + std::string(below) + " is below what double precision resolves on this state"),
+            std::string::npos)
+      << eq.err;
+  EXPECT_FALSE(std::filesystem::exists(eq_out));
+  const std::string pr_out = dir + "/pr_unreachable.csv";
+  const auto pr = RunCli("probe " + in + " --set neutral --amplitudes 1 --polish --quiet --tol " + below + " -o " + pr_out);
+  EXPECT_EQ(pr.exit_code, 2) << pr.err;
+  EXPECT_NE(pr.err.find("is below what double precision resolves on this state"), std::string::npos) << pr.err;
+  EXPECT_FALSE(std::filesystem::exists(pr_out));
+
+  QuasistaticOptions o;
+  o.tol = 0.5 * bound;
+  EXPECT_THROW(Polish(st, o), InputError);
+  EXPECT_THROW(QuasistaticSolver(st, o), InputError);
+  o.tol = 2 * bound;
+  const StepResult r = Polish(st, o);  // from the DEM's 10⁻⁴
+  EXPECT_TRUE(r.summary.ok()) << r.summary.BriefReport();
+  EXPECT_LT(r.summary.residuals.Max(), 2 * bound);
 }
 
 TEST(QuasistaticEngine, BadOptions) {

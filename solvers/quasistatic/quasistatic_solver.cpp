@@ -314,11 +314,29 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   return r;
 }
 
+namespace {
+// InputError unless `tol` is above what double precision resolves on `state` in the
+// solver's unknowns (IncrementRoundingFloor): below it every sub-step would stall, be halved
+// and fail (20 s on 1400 disks at --tol 1e-12, κ = 10⁴, before this check).
+void RequireReachableTolerance(const State& state, double tol) {
+  const double floor = kIncrementFloorFactor * IncrementRoundingFloor(state);
+  if (tol >= floor) return;
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "quasistatic: tol %.3g is below what double precision resolves on this state: %g K_N.eps.d/P = %.3g "
+                "P.d (the solver's residual stalls at 1.8-3 K_N.eps.d/P near an equilibrium); use a tolerance of "
+                "at least %.3g",
+                tol, kIncrementFloorFactor, floor, floor);
+  throw InputError(buf);
+}
+}  // namespace
+
 QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOptions& options)
     : impl_(std::make_unique<Impl>()) {
   options.Validate();
   state.Validate();
   state.params.Validate();
+  RequireReachableTolerance(state, options.tol);
   Impl& m = *impl_;
   m.options = options;
   m.input = state;
@@ -442,6 +460,7 @@ StepResult Polish(const State& state, const QuasistaticOptions& options) {
   options.Validate();
   state.Validate();
   state.params.Validate();
+  RequireReachableTolerance(state, options.tol);
   QuasistaticSolver::Impl m;
   m.options = options;
   StepControl c;

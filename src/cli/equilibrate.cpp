@@ -32,8 +32,8 @@ struct EquilibrateArgs {
 // its positions' rounding (RoundingFloor). Then it is relaxed once more, and kept if it reads
 // back lower. That relaxation aims at a tenth of the
 // tolerance, but not below twice the residual the engine reached (`reached`, its own rounding
-// floor when the tolerance is near it: a polish aiming below that fails slowly), nor above half
-// the tolerance.
+// floor when the tolerance is near it: a polish aiming below that fails slowly) nor below
+// kIncrementFloorFactor·IncrementRoundingFloor, nor above half the tolerance.
 struct ReadBack {
   Residuals residuals;
   bool relaxed_again = false;
@@ -44,6 +44,9 @@ ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& option
   if (out.residuals.Below(options.tol)) return out;
   EquilibrateOptions again = options;
   again.tol = std::max(0.1 * options.tol, std::min(0.5 * options.tol, 2 * reached));
+  // Nor below what the quasistatic engine can reach (it refuses such a tolerance).
+  again.tol = std::max(again.tol, kIncrementFloorFactor * IncrementRoundingFloor(st));
+  if (again.tol >= options.tol) return out;
   AdvanceOptions adv;
   adv.check_every = check_every;
   State next = st;

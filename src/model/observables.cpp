@@ -94,6 +94,12 @@ Residuals ResidualsOfPositions(const State& state) {
   return ComputeResiduals(st, FindRattlers(st));
 }
 
+double IncrementRoundingFloor(const State& state) {
+  double r = 0;
+  for (double x : state.radius) r = std::max(r, x);
+  return state.params.kn * std::numeric_limits<double>::epsilon() * 2 * r / state.params.pressure;
+}
+
 double RoundingFloor(const State& state) {
   return state.params.kn * std::numeric_limits<double>::epsilon() * state.cell.h().cwiseAbs().maxCoeff() /
          state.params.pressure;

@@ -71,6 +71,16 @@ double RoundingFloor(const State& state);
 // checks themselves compare with the tolerance.
 constexpr double kRoundingFloorFactor = 30;
 
+// K_N·ε·d/P in P·d (d the largest diameter): the force of one rounding of a contact's
+// overlap, in the quasistatic solver's unknowns (increments about the stored positions). Its
+// residual stalls at 1.8–3 of them near an equilibrium (measured on 1400- and 5600-disk
+// states at κ = 10⁴ and a 150-disk one at κ = 10³, docs/quasistatic.md), so a tolerance
+// below kIncrementFloorFactor of them cannot be reached: the quasistatic engine refuses it at
+// once instead of failing after many sub-steps. (Just above the bound a tolerance can still
+// be out of reach on some states: the bound catches the tolerances far below it.)
+double IncrementRoundingFloor(const State& state);
+constexpr double kIncrementFloorFactor = 3;
+
 double SlidingFraction(const State& state);
 
 }  // namespace granprobe
