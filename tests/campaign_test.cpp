@@ -306,6 +306,39 @@ TEST(Campaign, BadInputExitsTwoAndWritesNothing) {
   EXPECT_TRUE(fs::exists(out + "/campaign.json"));
 }
 
+// The writer keeps the tasks' sliding rows on disk (SlidingSpill): added in any order, read
+// back in the plan's order as the table's lines, a task added again counting once with its
+// later rows, the scratch file gone with the spill.
+TEST(Campaign, SlidingSpillGivesBackEachTasksLines) {
+  const std::string path = testing::TempDir("campaign_spill") + "/sliding.spill.tmp";
+  auto rows = [](int task, int n) {
+    std::vector<SlidingRecord> out;
+    for (int c = 0; c < n; ++c)
+      out.push_back({"q1." + std::to_string(task), task, 1.0 + c, c, c + 7, 10.0 / 3 * c, -1.25e-7 * task, 0.1 * c});
+    return out;
+  };
+  std::ostringstream want, got;
+  want.precision(17);
+  got.precision(17);
+  {
+    SlidingSpill spill(path, 4);
+    spill.Add(2, rows(2, 3));
+    spill.Add(0, rows(0, 2));
+    spill.Add(3, rows(3, 0));
+    spill.Add(1, rows(1, 5));
+    spill.Add(0, rows(0, 4));  // again: the later rows
+    EXPECT_TRUE(std::filesystem::exists(path));
+    for (int t = 0; t < 4; ++t) {
+      WriteSlidingRows(want, rows(t, t == 0 ? 4 : t == 1 ? 5 : t == 2 ? 3 : 0));
+      spill.CopyTo(got, t);
+    }
+  }
+  EXPECT_EQ(got.str(), want.str());
+  EXPECT_NE(got.str().find("q1.1,1,5,4,11,13.333333333333334,-1.2499999999999999e-07,0.40000000000000002\n"), std::string::npos)
+      << got.str();
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
 TEST(Campaign, TaskRecordsRoundTripExactlyAndATornJournalTailIsDropped) {
   CampaignTaskResult r;
   r.task = 17;

@@ -96,12 +96,18 @@ std::vector<ProbeRecord> ReadProbeTable(const std::string& path) {
   return out;
 }
 
+void WriteSlidingHeader(std::ostream& out) { out << kSlidingHeader << '\n'; }
+
+void WriteSlidingRows(std::ostream& out, const std::vector<SlidingRecord>& records) {
+  for (const SlidingRecord& r : records)
+    out << r.state << ',' << r.direction << ',' << r.k << ',' << r.i << ',' << r.j << ',' << r.normal_angle << ','
+        << r.slip << ',' << r.fn << '\n';
+}
+
 void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>& records) {
   WriteTextAtomically(path, [&](std::ostream& out) {
-    out << kSlidingHeader << '\n';
-    for (const SlidingRecord& r : records)
-      out << r.state << ',' << r.direction << ',' << r.k << ',' << r.i << ',' << r.j << ',' << r.normal_angle << ','
-          << r.slip << ',' << r.fn << '\n';
+    WriteSlidingHeader(out);
+    WriteSlidingRows(out, records);
   });
 }
 

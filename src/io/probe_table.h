@@ -2,6 +2,7 @@
 // stresses in P, strains raw), plus a companion table of per-contact sliding increments.
 #pragma once
 #include <functional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,11 @@ struct SlidingRecord {
   double fn = 0;            // normal force at the end (P·d)
 };
 void WriteSlidingTable(const std::string& path, const std::vector<SlidingRecord>& records);
+// The parts of that table, for writers that assemble it from pieces (a campaign's, task by
+// task): the header line, and the lines of `records` (`out` at precision 17, as the stream
+// of WriteTextAtomically).
+void WriteSlidingHeader(std::ostream& out);
+void WriteSlidingRows(std::ostream& out, const std::vector<SlidingRecord>& records);
 // Reads a table written by WriteSlidingTable (InputError naming the file and line otherwise).
 std::vector<SlidingRecord> ReadSlidingTable(const std::string& path);
 // The same rows one at a time, in table order, without holding the table: a campaign's table

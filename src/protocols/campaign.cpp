@@ -29,6 +29,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr const char* kJournal = "journal";
+// Scratch file of the sliding rows while the campaign runs (SlidingSpill; removed at its end).
+constexpr const char* kSlidingSpill = "sliding.spill.tmp";
 
 double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -216,16 +218,16 @@ Campaign::Campaign(const CampaignOptions& options, bool writer) : options_(optio
   CheckOutputDirectory(options_.output, "-o");
   const fs::path journal = fs::path(options_.output) / kJournal;
   if (!fs::exists(journal)) return;
-  const JournalContents jc = ReadJournal(journal.string());
+  JournalContents jc = ReadJournal(journal.string());
   const std::string changes = FingerprintChanges(jc.fingerprint, fingerprint_);
   Require(changes.empty(), "-o " + options_.output + ": holds a campaign that cannot be resumed with these inputs (" +
                                changes + "); rerun it as it was, or use another folder");
   std::set<int> seen;
-  for (const std::string& rec : jc.records) {
+  for (std::string& rec : jc.records) {
     const CampaignTaskResult r = ParseTaskResult(rec);
     Require(r.task >= 0 && r.task < static_cast<int>(tasks_.size()), journal.string() + ": a task out of range");
     if (seen.insert(r.task).second) {
-      journaled_.push_back(rec);
+      journaled_.push_back(std::move(rec));
       journaled_tasks_.push_back(r.task);
     }
   }
@@ -344,10 +346,17 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
 
   std::vector<CampaignTaskResult> results(tasks_.size());
   std::vector<bool> have(tasks_.size(), false);
-  for (const std::string& rec : journaled_) {
-    CampaignTaskResult r = ParseTaskResult(rec);
+  // The sliding rows go to disk as they come (SlidingSpill): the writer holds the records only.
+  SlidingSpill sliding((dir / kSlidingSpill).string(), tasks_.size());
+  auto keep = [&](CampaignTaskResult&& r) {
+    sliding.Add(r.task, r.result.sliding);
+    std::vector<SlidingRecord>().swap(r.result.sliding);
     have[r.task] = true;
     results[r.task] = std::move(r);
+  };
+  for (std::string& rec : journaled_) {
+    keep(ParseTaskResult(rec));
+    std::string().swap(rec);
   }
   CampaignProgressInfo info;
   info.total = static_cast<int>(tasks_.size());
@@ -363,8 +372,7 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
         CampaignTaskResult r = ParseTaskResult(payload);
         Require(r.task == task, "campaign: a result for the wrong task");
         info.failed += r.result.failed;
-        have[task] = true;
-        results[task] = std::move(r);
+        keep(std::move(r));
         ++info.done;
         ++finished_now;
         info.elapsed = Since(t0);
@@ -379,7 +387,7 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
   out.n_tasks = info.total;
   out.n_resumed = info.resumed;
   out.n_failed = info.failed;
-  out.files = WriteCampaignTables(*this, results);
+  out.files = WriteCampaignTables(*this, results, sliding);
   for (std::size_t t = 0; t < tasks_.size(); ++t)
     out.n_records += static_cast<int>(results[t].result.records.size());
 

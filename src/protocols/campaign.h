@@ -153,10 +153,33 @@ class Campaign {
   mutable std::vector<std::unique_ptr<std::once_flag>> moduli_once_;
 };
 
+// The sliding rows of the finished tasks, kept on disk until the tables are written: they are
+// a campaign's bulk (1.25 M rows, 99 MB of table, for the paper preset's 5600-disk sample),
+// and the writer would otherwise hold them all. Each task's rows are formatted as the
+// sliding table's lines and appended to a scratch file (`path`, removed by the destructor);
+// CopyTo writes them back in any order. Not thread-safe.
+class SlidingSpill {
+ public:
+  SlidingSpill(const std::string& path, std::size_t n_tasks);  // creates or truncates `path`
+  ~SlidingSpill();
+  SlidingSpill(const SlidingSpill&) = delete;
+  SlidingSpill& operator=(const SlidingSpill&) = delete;
+  void Add(int task, const std::vector<SlidingRecord>& rows);  // a task's rows (again: the later ones count)
+  void CopyTo(std::ostream& out, int task) const;               // its lines, as formatted by Add
+  std::uint64_t bytes() const { return end_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> spans_;  // per task: offset, bytes
+  std::uint64_t end_ = 0;
+};
+
 // Writes the campaign's tables into its folder atomically (probes.csv, sliding.csv; with both
 // engines also probes_dem.csv, sliding_dem.csv, crossval.csv), rows in the plan's order;
-// returns the file names. `results` indexed by task.
-std::vector<std::string> WriteCampaignTables(const Campaign& campaign, const std::vector<CampaignTaskResult>& results);
+// returns the file names. `results` indexed by task, their sliding rows in `sliding`.
+std::vector<std::string> WriteCampaignTables(const Campaign& campaign, const std::vector<CampaignTaskResult>& results,
+                                             const SlidingSpill& sliding);
 
 // Serialization of a task result (the journal's and the MPI messages' payload); exact for
 // every double (%.17g). ParseTaskResult throws InputError on a malformed payload.

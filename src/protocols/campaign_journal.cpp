@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
@@ -71,11 +72,13 @@ std::string Show(const nlohmann::json& v) {
 }  // namespace
 
 JournalContents ReadJournal(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   Require(static_cast<bool>(in), "cannot open campaign journal " + path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string data = ss.str();
+  // Read once into its own string (a journal is about the size of the sliding table).
+  std::string data(static_cast<std::size_t>(std::max<std::streamoff>(0, in.tellg())), '\0');
+  in.seekg(0);
+  in.read(data.data(), static_cast<std::streamsize>(data.size()));
+  Require(static_cast<bool>(in) || data.empty(), "cannot read campaign journal " + path);
   JournalContents out;
   out.file_bytes = data.size();
   std::size_t pos = 0;

@@ -1,6 +1,13 @@
 // The campaign's task-result text (journal records, MPI messages) and its tables.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <stdexcept>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -193,30 +200,72 @@ void WriteCrossval(const std::string& path, const std::vector<const ProbeRecord*
 
 }  // namespace
 
-std::vector<std::string> WriteCampaignTables(const Campaign& campaign, const std::vector<CampaignTaskResult>& results) {
+SlidingSpill::SlidingSpill(const std::string& path, std::size_t n_tasks) : path_(path), spans_(n_tasks, {0, 0}) {
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot create " + path + ": " + std::strerror(errno));
+}
+
+SlidingSpill::~SlidingSpill() {
+  ::close(fd_);
+  std::error_code ec;
+  std::filesystem::remove(path_, ec);
+}
+
+void SlidingSpill::Add(int task, const std::vector<SlidingRecord>& rows) {
+  std::ostringstream os;
+  os.precision(17);
+  WriteSlidingRows(os, rows);
+  const std::string text = os.str();
+  for (std::size_t done = 0; done < text.size();) {
+    const ssize_t n = ::pwrite(fd_, text.data() + done, text.size() - done, static_cast<off_t>(end_ + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    done += static_cast<std::size_t>(n);
+  }
+  spans_.at(task) = {end_, text.size()};
+  end_ += text.size();
+}
+
+void SlidingSpill::CopyTo(std::ostream& out, int task) const {
+  const auto [offset, bytes] = spans_.at(task);
+  std::vector<char> buf(std::min<std::uint64_t>(bytes, 1 << 20));
+  for (std::uint64_t done = 0; done < bytes;) {
+    const std::size_t want = static_cast<std::size_t>(std::min<std::uint64_t>(buf.size(), bytes - done));
+    const ssize_t n = ::pread(fd_, buf.data(), want, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("cannot read " + path_ + ": " + (n < 0 ? std::strerror(errno) : "truncated"));
+    out.write(buf.data(), n);
+    done += static_cast<std::uint64_t>(n);
+  }
+}
+
+std::vector<std::string> WriteCampaignTables(const Campaign& campaign, const std::vector<CampaignTaskResult>& results,
+                                             const SlidingSpill& sliding) {
   namespace fs = std::filesystem;
   const fs::path dir(campaign.options().output);
   std::vector<std::string> files;
   std::map<ProbeSolver, std::vector<const ProbeRecord*>> rows_by_engine;
   for (ProbeSolver e : {ProbeSolver::kQuasistatic, ProbeSolver::kDem}) {
     std::vector<ProbeRecord> rows;
-    std::vector<SlidingRecord> sliding;
-    bool any = false;
+    std::vector<int> tasks;
     for (std::size_t t = 0; t < campaign.tasks().size(); ++t) {
       if (campaign.tasks()[t].engine != e) continue;
-      any = true;
+      tasks.push_back(static_cast<int>(t));
       const ProbeDirectionResult& r = results[t].result;
       rows.insert(rows.end(), r.records.begin(), r.records.end());
-      sliding.insert(sliding.end(), r.sliding.begin(), r.sliding.end());
       for (const ProbeRecord& p : r.records) rows_by_engine[e].push_back(&p);
     }
+    const bool any = !tasks.empty();
     if (!any) continue;
     // The engine of a one-engine campaign writes probes.csv; with both, the DEM's are _dem.
     const bool second = e == ProbeSolver::kDem && campaign.options().engine == CampaignEngine::kBoth;
     const std::string probes = second ? "probes_dem.csv" : "probes.csv";
     const std::string slides = second ? "sliding_dem.csv" : "sliding.csv";
     WriteProbeTable((dir / probes).string(), rows);
-    WriteSlidingTable((dir / slides).string(), sliding);
+    WriteTextAtomically(dir / slides, [&](std::ostream& out) {
+      WriteSlidingHeader(out);
+      for (int t : tasks) sliding.CopyTo(out, t);
+    });
     files.push_back(probes);
     files.push_back(slides);
   }
