@@ -7,6 +7,7 @@
 // - the version agrees with the CLI's.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -15,6 +16,7 @@
 
 #include "src/analysis/moduli.h"
 #include "src/io/state_file.h"
+#include "src/model/observables.h"
 #include "src/protocols/probe.h"
 #include "tests/probe_fixture.h"
 #include "tests/test_util.h"
@@ -97,6 +99,24 @@ TEST(ApiState, FromArraysFindsTheContactsAndRoundTripsThroughAFile) {
   EXPECT_EQ(info.n, s.NumDisks());
   EXPECT_NEAR(info.stress_ratio, 1.2, 0.01) << info.BriefReport();
   EXPECT_NE(InputErrorOf([&] { gp::State::Load(path + ".missing"); }).find(".missing"), std::string::npos);
+
+  // The residuals of the positions against those of the stored forces: one disk (not a
+  // rattler) moved by 10⁻⁸ d, its stored forces kept.
+  const gp::StateResiduals held = back.ReevaluatedResiduals();
+  const Residuals held_ref = ResidualsOfPositions(back.internal());
+  EXPECT_EQ(held.max_force, held_ref.max_force);
+  EXPECT_EQ(held.max_moment, held_ref.max_moment);
+  EXPECT_EQ(held.max_stress, held_ref.max_stress_error);
+  gp::State moved = back;
+  State& in = moved.internal();
+  const std::vector<bool> rattler = FindRattlers(in);
+  const int i = static_cast<int>(std::find(rattler.begin(), rattler.end(), false) - rattler.begin());
+  in.s[i][0] += 1e-8 / in.cell.h()(0, 0);
+  const gp::StateResiduals r = moved.ReevaluatedResiduals();
+  EXPECT_EQ(r.max_force, ResidualsOfPositions(in).max_force);
+  EXPECT_GT(r.max_force, 100 * std::max(held.max_force, info.max_force_residual));
+  // The stored forces' residual moves only by their normals turning, K_N·δ·10⁻⁸ smaller.
+  EXPECT_LT(moved.Info().max_force_residual, 0.01 * r.max_force);
 }
 
 TEST(ApiModuli, BitIdenticalToTheInternalFunction) {

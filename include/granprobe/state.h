@@ -63,6 +63,14 @@ struct StateInfo {
   std::string BriefReport() const;
 };
 
+// The residuals a reader of the state's file finds (`probe`'s input check, `granprobe info`'s
+// "re-evaluated" line): every stored contact's forces computed again from the positions and
+// the history δ. They differ from StateInfo's, on the stored forces, by the forces of the
+// positions' rounding (docs/quasistatic.md, "Rounding floor of stored states").
+struct StateResiduals {
+  double max_force = 0, max_moment = 0, max_stress = 0;  // P·d, P·d², P
+};
+
 class State {
  public:
   State();  // an empty state (0 disks, unit cell)
@@ -86,6 +94,7 @@ class State {
   api::Parameters Parameters() const;
   Vec3 Stress() const;                    // elastic Love stress σ⃗ (P·d/d, i.e. units of P)
   StateInfo Info() const;
+  StateResiduals ReevaluatedResiduals() const;
   std::uint64_t Checksum() const;         // of everything a state file stores
 
   // The internal value (for the library's own implementation; not part of the installed API).

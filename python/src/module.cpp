@@ -239,6 +239,11 @@ py::dict ContactsDict(const gp::State& s) {
                   "sliding"_a = Column<bool>(n, [&](std::size_t k) { return c[k].sliding; }));
 }
 
+// As `granprobe info --json`'s "reevaluated_residuals".
+py::dict ReevaluatedDict(const gp::StateResiduals& r) {
+  return py::dict("max_force"_a = r.max_force, "max_moment"_a = r.max_moment, "max_stress"_a = r.max_stress);
+}
+
 py::dict InfoDict(const gp::State& s) {
   const gp::StateInfo i = s.Info();
   const auto finite_or_none = [](double x) -> py::object { return std::isfinite(x) ? py::object(py::float_(x)) : py::object(py::none()); };
@@ -248,6 +253,7 @@ py::dict InfoDict(const gp::State& s) {
                   "stress_ratio"_a = finite_or_none(i.stress_ratio), "p"_a = i.p, "q"_a = i.q,
                   "strain"_a = Array3(i.strain), "max_force_residual"_a = i.max_force_residual,
                   "max_moment_residual"_a = i.max_moment_residual, "max_stress_residual"_a = i.max_stress_residual,
+                  "reevaluated_residuals"_a = ReevaluatedDict(s.ReevaluatedResiduals()),
                   "sliding_fraction"_a = i.sliding_fraction, "kappa"_a = i.kappa);
 }
 

@@ -10,6 +10,7 @@
 #include "src/io/csv_import.h"
 #include "src/io/state_file.h"
 #include "src/model/error.h"
+#include "src/model/observables.h"
 #include "src/model/state.h"
 
 namespace granprobe::api {
@@ -91,6 +92,11 @@ std::vector<Contact> State::Contacts() const {
   for (const auto& c : state_->contacts)
     out.push_back(Contact{c.i, c.j, {c.k[0], c.k[1]}, c.delta, c.fn, c.ft, c.sliding});
   return out;
+}
+
+StateResiduals State::ReevaluatedResiduals() const {
+  const Residuals r = ResidualsOfPositions(*state_);
+  return StateResiduals{r.max_force, r.max_moment, r.max_stress_error};
 }
 
 StateInfo State::Info() const {

@@ -54,6 +54,11 @@ class StateTest(unittest.TestCase):
         info = s.info()
         self.assertAlmostEqual(info["stress_ratio"], 1.2, delta=0.01)
         self.assertLess(info["max_force_residual"], 1e-9)
+        # the residuals of the positions, as `granprobe info --json` gives them
+        cli = json.loads(subprocess.run([CLI, "info", STATE, "--json"], capture_output=True, text=True,
+                                        check=True).stdout)
+        self.assertEqual(info["reevaluated_residuals"], cli["reevaluated_residuals"])
+        self.assertEqual(set(info["reevaluated_residuals"]), {"max_force", "max_moment", "max_stress"})
         self.assertEqual(s.positions.shape, (200, 2))
         self.assertEqual(s.radii.shape, (200,))
         self.assertTrue(np.all(s.radii > 0))
