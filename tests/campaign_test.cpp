@@ -20,6 +20,7 @@
 
 #include "src/io/probe_table.h"
 #include "src/io/state_file.h"
+#include "src/model/error.h"
 #include "src/protocols/campaign.h"
 #include "src/protocols/campaign_journal.h"
 #include "src/protocols/campaign_mpi.h"
@@ -401,6 +402,32 @@ TEST(Campaign, TaskRecordsRoundTripExactlyAndATornJournalTailIsDropped) {
   EXPECT_EQ(again.records.size(), 2u);
   EXPECT_EQ(again.valid_bytes, again.file_bytes);
   EXPECT_TRUE(FingerprintChanges(fp, fp).empty());
+  // Scanned one record at a time (a resume keeps only the spans), each read again by its span.
+  std::vector<JournalSpan> spans;
+  std::vector<std::string> bodies;
+  const JournalContents scanned = ScanJournal(path, [&](const std::string& body, const JournalSpan& span) {
+    bodies.push_back(body);
+    spans.push_back(span);
+  });
+  EXPECT_EQ(bodies, again.records);
+  EXPECT_TRUE(scanned.records.empty());
+  EXPECT_EQ(scanned.valid_bytes, again.valid_bytes);
+  EXPECT_EQ(scanned.fingerprint, fp);
+  ASSERT_EQ(spans.size(), 2u);
+  EXPECT_EQ(spans[1].offset + spans[1].bytes, scanned.valid_bytes);
+  for (std::size_t r = 0; r < spans.size(); ++r) EXPECT_EQ(ReadJournalRecord(path, spans[r]), bodies[r]);
+  // A record changed after the scan is refused, naming its place.
+  {
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(static_cast<std::streamoff>(spans[1].offset + spans[1].bytes - 2));
+    f.put('#');
+  }
+  try {
+    ReadJournalRecord(path, spans[1]);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("changed since it was read"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

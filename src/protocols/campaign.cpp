@@ -218,19 +218,31 @@ Campaign::Campaign(const CampaignOptions& options, bool writer) : options_(optio
   CheckOutputDirectory(options_.output, "-o");
   const fs::path journal = fs::path(options_.output) / kJournal;
   if (!fs::exists(journal)) return;
-  JournalContents jc = ReadJournal(journal.string());
+  std::set<int> seen;
+  // One record at a time: a resume keeps where each task's record lies, not its text. A
+  // record that does not parse is reported after the fingerprint check, as another
+  // campaign's journal is.
+  std::string bad_record;
+  const JournalContents jc = ScanJournal(journal.string(), [&](const std::string& body, const JournalSpan& span) {
+    if (!bad_record.empty()) return;
+    int task = -1;
+    try {
+      task = ParseTaskResult(body).task;
+    } catch (const InputError& e) {
+      bad_record = e.what();
+      return;
+    }
+    if (task < 0 || task >= static_cast<int>(tasks_.size())) {
+      bad_record = journal.string() + ": a task out of range";
+    } else if (seen.insert(task).second) {
+      journaled_.push_back(span);
+      journaled_tasks_.push_back(task);
+    }
+  });
   const std::string changes = FingerprintChanges(jc.fingerprint, fingerprint_);
   Require(changes.empty(), "-o " + options_.output + ": holds a campaign that cannot be resumed with these inputs (" +
                                changes + "); rerun it as it was, or use another folder");
-  std::set<int> seen;
-  for (std::string& rec : jc.records) {
-    const CampaignTaskResult r = ParseTaskResult(rec);
-    Require(r.task >= 0 && r.task < static_cast<int>(tasks_.size()), journal.string() + ": a task out of range");
-    if (seen.insert(r.task).second) {
-      journaled_.push_back(std::move(rec));
-      journaled_tasks_.push_back(r.task);
-    }
-  }
+  Require(bad_record.empty(), bad_record);
   journal_valid_bytes_ = jc.valid_bytes;
   journal_file_bytes_ = jc.file_bytes;
 }
@@ -354,10 +366,7 @@ CampaignSummary Campaign::Run(TaskScheduler& scheduler, const CampaignProgress& 
     have[r.task] = true;
     results[r.task] = std::move(r);
   };
-  for (std::string& rec : journaled_) {
-    keep(ParseTaskResult(rec));
-    std::string().swap(rec);
-  }
+  for (const JournalSpan& span : journaled_) keep(ParseTaskResult(ReadJournalRecord(journal_path, span)));
   CampaignProgressInfo info;
   info.total = static_cast<int>(tasks_.size());
   info.resumed = info.done = static_cast<int>(journaled_.size());

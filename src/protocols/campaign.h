@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/protocols/campaign_journal.h"
 #include "src/protocols/probe.h"
 
 namespace granprobe {
@@ -147,7 +148,7 @@ class Campaign {
   std::vector<CampaignSet> sets_;
   std::vector<CampaignTask> tasks_;
   nlohmann::json fingerprint_;                 // what must match to resume
-  std::vector<std::string> journaled_;         // payloads read back from the journal
+  std::vector<JournalSpan> journaled_;         // the tasks' records in the journal (first of each task)
   std::vector<int> journaled_tasks_;
   std::size_t journal_valid_bytes_ = 0, journal_file_bytes_ = 0;  // its intact prefix, its size
   mutable std::vector<std::unique_ptr<std::once_flag>> moduli_once_;

@@ -71,19 +71,31 @@ std::string Show(const nlohmann::json& v) {
 
 }  // namespace
 
-JournalContents ReadJournal(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
+JournalContents ScanJournal(const std::string& path,
+                            const std::function<void(const std::string& body, const JournalSpan& span)>& record) {
+  std::ifstream in(path, std::ios::binary);
   Require(static_cast<bool>(in), "cannot open campaign journal " + path);
-  // Read once into its own string (a journal is about the size of the sliding table).
-  std::string data(static_cast<std::size_t>(std::max<std::streamoff>(0, in.tellg())), '\0');
-  in.seekg(0);
-  in.read(data.data(), static_cast<std::streamsize>(data.size()));
-  Require(static_cast<bool>(in) || data.empty(), "cannot read campaign journal " + path);
   JournalContents out;
-  out.file_bytes = data.size();
-  std::size_t pos = 0;
-  std::string body;
-  Require(NextRecord(data, pos, body), path + ": not a granprobe campaign journal (no intact first record)");
+  std::error_code ec;
+  out.file_bytes = static_cast<std::size_t>(std::filesystem::file_size(path, ec));
+  // One framed record at a time ("record <bytes> <fnv64 hex>\n<body>"): false at the end of
+  // the intact prefix (a torn or corrupted record, or the end of the file).
+  std::string head, body;
+  auto next = [&](JournalSpan& span) {
+    span.offset = out.valid_bytes;
+    if (!std::getline(in, head) || in.eof()) return false;  // no header, or one without its newline
+    std::size_t bytes = 0;
+    std::uint64_t hash = 0;
+    if (std::sscanf(head.c_str(), "record %zu %" SCNx64, &bytes, &hash) != 2) return false;
+    if (bytes > out.file_bytes) return false;
+    body.resize(bytes);
+    if (!in.read(body.data(), static_cast<std::streamsize>(bytes)) || Fnv1a(body) != hash) return false;
+    span.bytes = head.size() + 1 + bytes;
+    out.valid_bytes += span.bytes;
+    return true;
+  };
+  JournalSpan span;
+  Require(next(span), path + ": not a granprobe campaign journal (no intact first record)");
   try {
     out.fingerprint = nlohmann::json::parse(body);
   } catch (const std::exception&) {
@@ -91,12 +103,27 @@ JournalContents ReadJournal(const std::string& path) {
   }
   Require(out.fingerprint.is_object() && out.fingerprint.contains("format"),
           path + ": not a granprobe campaign journal (no format in its first record)");
-  out.valid_bytes = pos;
-  while (NextRecord(data, pos, body)) {
-    out.records.push_back(body);
-    out.valid_bytes = pos;
-  }
+  while (next(span)) record(body, span);
   return out;
+}
+
+JournalContents ReadJournal(const std::string& path) {
+  std::vector<std::string> records;
+  JournalContents out = ScanJournal(path, [&](const std::string& body, const JournalSpan&) { records.push_back(body); });
+  out.records = std::move(records);
+  return out;
+}
+
+std::string ReadJournalRecord(const std::string& path, const JournalSpan& span) {
+  std::ifstream in(path, std::ios::binary);
+  std::string frame(span.bytes, '\0');
+  in.seekg(static_cast<std::streamoff>(span.offset));
+  in.read(frame.data(), static_cast<std::streamsize>(frame.size()));
+  std::size_t pos = 0;
+  std::string body;
+  Require(in && NextRecord(frame, pos, body) && pos == frame.size(),
+          path + ": the record at byte " + std::to_string(span.offset) + " changed since it was read");
+  return body;
 }
 
 std::string FingerprintChanges(const nlohmann::json& before, const nlohmann::json& now) {

@@ -4,6 +4,7 @@
 // "record <bytes> <fnv64 hex>\n<body>" and appended with one write(2) followed by fdatasync,
 // so a run killed at any moment leaves at worst a torn last record, which the reader drops.
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,19 @@ struct JournalContents {
 
 // Reads `path`; InputError naming the file if it is not a campaign journal at all.
 JournalContents ReadJournal(const std::string& path);
+
+// Where a task record lies in the journal file (its frame: header and body).
+struct JournalSpan {
+  std::size_t offset = 0, bytes = 0;
+};
+// The same read one record at a time: `record` gets each intact task record's body and span,
+// in order, and the contents returned have no `records`. A journal is about the size of the
+// campaign's sliding table (111 MB for the paper preset's sample), so a resume holds only
+// the spans (ReadJournalRecord reads a record again).
+JournalContents ScanJournal(const std::string& path,
+                            const std::function<void(const std::string& body, const JournalSpan& span)>& record);
+// The body of the record at `span` of `path`, its checksum verified (InputError otherwise).
+std::string ReadJournalRecord(const std::string& path, const JournalSpan& span);
 
 // Empty when `now` matches the journal's `before`, else what changed
 // ("amplitudes: 1,2,3 in the journal, 1,2 now; state s1: its contents (checksum) changed").
