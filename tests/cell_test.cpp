@@ -86,7 +86,9 @@ TEST_P(ShearedCell, SubsetNeighbourSearchIsTheFilteredSearch) {
         EXPECT_EQ(found[q].j, expected[q].j);
         EXPECT_EQ(found[q].k, expected[q].k);
       }
-      if (every == 10) EXPECT_LT(found.size(), all.size());
+      if (every == 10) {
+        EXPECT_LT(found.size(), all.size());
+      }
     }
     EXPECT_THROW(FindPairsWith(st.cell, st.s, st.radius, skin, std::vector<bool>(n + 1, true)), InputError);
   }

@@ -140,7 +140,9 @@ TEST(QuasistaticEngine, EquilibrateReportsTheResidualOfItsStoredPositions) {
     std::printf("%s: solver %.3g, stored positions %.3g, rounding floor %.3g, relaxed again %d\n", c.name.c_str(),
                 solver, stored, RoundingFloor(st), j["relaxed_again"].get<bool>());
     EXPECT_EQ(j["stored_max_residual"].get<double>(), stored);
-    if (c.relaxed_again) EXPECT_EQ(j["relaxed_again"].get<bool>(), *c.relaxed_again);
+    if (c.relaxed_again) {
+      EXPECT_EQ(j["relaxed_again"].get<bool>(), *c.relaxed_again);
+    }
     const auto info = nlohmann::json::parse(RunCli("info " + out + " --json").out);
     EXPECT_EQ(std::max(info["reevaluated_residuals"]["max_force"].get<double>(),
                        info["reevaluated_residuals"]["max_moment"].get<double>()),

@@ -35,11 +35,13 @@ struct Block {
 class Doc {
  public:
   void H(const std::string& t, int level = 2) { blocks_.push_back({Block::kHeading, t, {}, {}, {}, level}); }
-  void P(const std::string& t) { blocks_.push_back({Block::kText, t}); }
-  void Code(const std::string& t) { blocks_.push_back({Block::kCode, t}); }
-  void Table(std::vector<std::vector<std::string>> rows) { blocks_.push_back({Block::kTable, "", std::move(rows)}); }
+  void P(const std::string& t) { blocks_.push_back({Block::kText, t, {}, {}, {}}); }
+  void Code(const std::string& t) { blocks_.push_back({Block::kCode, t, {}, {}, {}}); }
+  void Table(std::vector<std::vector<std::string>> rows) {
+    blocks_.push_back({Block::kTable, "", std::move(rows), {}, {}});
+  }
   void Image(const fs::path& file, const std::string& link, const std::string& caption) {
-    if (fs::is_regular_file(file)) blocks_.push_back({Block::kImage, caption, {}, file, link});
+    if (fs::is_regular_file(file)) blocks_.push_back({Block::kImage, caption, {}, file, link, 2});
   }
   std::string Markdown() const;
   std::string Html(const std::string& title) const;
