@@ -166,7 +166,7 @@ TEST(QuasistaticEngine, RefusesAToleranceBelowTheRoundingOfItsUnknowns) {
   const std::string in = DemState();
   const std::string dir = std::filesystem::path(in).parent_path();
   const State st = ReadState(in);
-  const double bound = kIncrementFloorFactor * IncrementRoundingFloor(st);
+  const double bound = ReachableToleranceBound(st);
   char below[32];
   std::snprintf(below, sizeof below, "%.3g", 0.5 * bound);
   const std::string eq_out = dir + "/eq_unreachable.h5";

@@ -130,6 +130,22 @@ StepLoad SubstepLoad(const StepControl& control, const Vec3& sigma_in, const std
   return load;
 }
 
+// The message of a step whose result fails the state-wide equilibrium check: the worst disk,
+// its loaded contacts, and how many of them are with disks the solver took out (`rattler`).
+std::string StatewideCheckFailure(const StepResult& r, const std::vector<bool>* rattler) {
+  const int w = r.summary.residuals.worst_disk;
+  int touching = 0, touching_out = 0;
+  for (const Contact& c : r.state.contacts)
+    if (c.fn > 0 && (c.i == w || c.j == w)) {
+      ++touching;
+      const int other = c.i == w ? c.j : c.i;
+      touching_out += (rattler && static_cast<int>(rattler->size()) > other && (*rattler)[other]);
+    }
+  return "the state-wide equilibrium check failed: " + FormatNumber(r.summary.residuals.Max()) + " (disk " +
+         std::to_string(w) + ", " + std::to_string(touching) + " loaded contacts, " + std::to_string(touching_out) +
+         " of them with disks the solver took out)";
+}
+
 }  // namespace
 
 struct QuasistaticSolver::Impl {
@@ -299,17 +315,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   Finish(start, r, t0);
   if (s.ok() && !s.residuals.Below(o.tol)) {
     s.status = StepSummary::Status::kNoConvergence;
-    const int w = s.residuals.worst_disk;
-    int touching = 0, touching_out = 0;
-    for (const Contact& c : r.state.contacts)
-      if (c.fn > 0 && (c.i == w || c.j == w)) {
-        ++touching;
-        const int other = c.i == w ? c.j : c.i;
-        touching_out += (rattler_out && static_cast<int>(rattler_out->size()) > other && (*rattler_out)[other]);
-      }
-    s.message = "the state-wide equilibrium check failed: " + FormatNumber(s.residuals.Max()) + " (disk " +
-                std::to_string(w) + ", " + std::to_string(touching) + " loaded contacts, " +
-                std::to_string(touching_out) + " of them with disks the solver took out)";
+    s.message = StatewideCheckFailure(r, rattler_out);
   }
   return r;
 }
@@ -319,7 +325,7 @@ namespace {
 // solver's unknowns (IncrementRoundingFloor): below it every sub-step would stall, be halved
 // and fail (20 s on 1400 disks at --tol 1e-12, κ = 10⁴, before this check).
 void RequireReachableTolerance(const State& state, double tol) {
-  const double floor = kIncrementFloorFactor * IncrementRoundingFloor(state);
+  const double floor = ReachableToleranceBound(state);
   if (tol >= floor) return;
   char buf[400];
   std::snprintf(buf, sizeof buf,
@@ -329,14 +335,19 @@ void RequireReachableTolerance(const State& state, double tol) {
                 tol, kIncrementFloorFactor, floor, floor);
   throw InputError(buf);
 }
-}  // namespace
 
-QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOptions& options)
-    : impl_(std::make_unique<Impl>()) {
+// The checks of a solve's inputs (InputError naming what is wrong).
+void ValidateInputs(const State& state, const QuasistaticOptions& options) {
   options.Validate();
   state.Validate();
   state.params.Validate();
   RequireReachableTolerance(state, options.tol);
+}
+}  // namespace
+
+QuasistaticSolver::QuasistaticSolver(const State& state, const QuasistaticOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  ValidateInputs(state, options);
   Impl& m = *impl_;
   m.options = options;
   m.input = state;
@@ -457,10 +468,7 @@ PathResult FollowStressPath(const State& state, const Vec3& direction, double ba
 }
 
 StepResult Polish(const State& state, const QuasistaticOptions& options) {
-  options.Validate();
-  state.Validate();
-  state.params.Validate();
-  RequireReachableTolerance(state, options.tol);
+  ValidateInputs(state, options);
   QuasistaticSolver::Impl m;
   m.options = options;
   StepControl c;

@@ -33,7 +33,7 @@ struct EquilibrateArgs {
 // back lower. That relaxation aims at a tenth of the
 // tolerance, but not below twice the residual the engine reached (`reached`, its own rounding
 // floor when the tolerance is near it: a polish aiming below that fails slowly) nor below
-// kIncrementFloorFactor·IncrementRoundingFloor, nor above half the tolerance.
+// ReachableToleranceBound, nor above half the tolerance.
 struct ReadBack {
   Residuals residuals;
   bool relaxed_again = false;
@@ -45,7 +45,7 @@ ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& option
   EquilibrateOptions again = options;
   again.tol = std::max(0.1 * options.tol, std::min(0.5 * options.tol, 2 * reached));
   // Nor below what the quasistatic engine can reach (it refuses such a tolerance).
-  again.tol = std::max(again.tol, kIncrementFloorFactor * IncrementRoundingFloor(st));
+  again.tol = std::max(again.tol, ReachableToleranceBound(st));
   if (again.tol >= options.tol) return out;
   AdvanceOptions adv;
   adv.check_every = check_every;

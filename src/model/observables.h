@@ -80,6 +80,11 @@ constexpr double kRoundingFloorFactor = 30;
 // be out of reach on some states: the bound catches the tolerances far below it.)
 double IncrementRoundingFloor(const State& state);
 constexpr double kIncrementFloorFactor = 3;
+// The smallest tolerance the quasistatic engine accepts on `state`:
+// kIncrementFloorFactor·IncrementRoundingFloor.
+inline double ReachableToleranceBound(const State& state) {
+  return kIncrementFloorFactor * IncrementRoundingFloor(state);
+}
 
 double SlidingFraction(const State& state);
 
