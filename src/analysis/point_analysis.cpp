@@ -209,7 +209,9 @@ void Micromechanics(const ProbeData& data, const PointInput& in, const PointAnal
     pa.results[i].sliding_fraction =
         contacts > 0 ? data.records[pa.records[i]].probe.n_sliding / contacts : kNaN;
   }
-  std::map<int, int> last;  // path → largest converged record (local)
+  // path → largest converged record (local): FabricRecord when `records` holds the whole
+  // point, as `analyze` gives it (whose tables keep only those rows, SlidingRows::kFabric).
+  std::map<int, int> last;
   for (size_t i = 0; i < pa.records.size(); ++i) {
     const AnalysisRecord& a = data.records[pa.records[i]];
     auto it = last.find(a.path);

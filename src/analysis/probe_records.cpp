@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 #include <tuple>
+#include <utility>
 
 #include "src/model/error.h"
 
@@ -163,20 +164,43 @@ void AssignPaths(ProbeData& data) {
   }
 }
 
+int FabricRecord(const ProbeData& data, const ProbePath& path) {
+  // The records are in increasing k (AssignPaths).
+  for (auto r = path.records.rbegin(); r != path.records.rend(); ++r)
+    if (data.records[*r].converged) return *r;
+  return -1;
+}
+
+namespace {
+
+// What AttachSliding and AttachSlidingTable run on: rows given one at a time in table order
+// (Add), one contiguous block of (state, direction) buffered; Finish attaches the last block
+// and adds the warnings.
+class SlidingAttacher {
+ public:
+  SlidingAttacher(ProbeData& data, int table, SlidingRows keep);
+  void Add(const SlidingRecord& row);
+  void Finish();
+
+ private:
+  void AttachBlock();
+  ProbeData& data_;
+  int table_;
+  std::map<std::pair<std::string, int>, std::vector<int>> candidates_;  // paths per (state, direction), in order
+  std::map<std::pair<std::string, int>, int> blocks_seen_;
+  std::vector<char> kept_;  // per record: its rows are kept
+  std::vector<SlidingRecord> block_;
+  int dropped_ = 0, mismatched_ = 0;
+};
+
 SlidingAttacher::SlidingAttacher(ProbeData& data, int table, SlidingRows keep)
     : data_(data), table_(table), kept_(data.records.size(), keep == SlidingRows::kAll) {
   for (int p = 0; p < static_cast<int>(data.paths.size()); ++p) {
     const ProbePath& path = data.paths[p];
     if (path.table != table) continue;
     candidates_[{path.state, path.direction}].push_back(p);
-    if (keep == SlidingRows::kFabric) {
-      // The records are in increasing k (AssignPaths): the last converged one.
-      for (auto r = path.records.rbegin(); r != path.records.rend(); ++r)
-        if (data.records[*r].converged) {
-          kept_[*r] = 1;
-          break;
-        }
-    }
+    if (keep == SlidingRows::kFabric)
+      if (const int r = FabricRecord(data, path); r >= 0) kept_[r] = 1;
   }
 }
 
@@ -250,6 +274,8 @@ void SlidingAttacher::AttachBlock() {
   }
   block_.clear();
 }
+
+}  // namespace
 
 void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>& rows, SlidingRows keep) {
   SlidingAttacher attacher(data, table, keep);

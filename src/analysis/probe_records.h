@@ -8,9 +8,7 @@
 // and the stress increment; so direction indices that repeat across sets of one state are
 // distinct paths. Within a path each amplitude k appears once.
 #pragma once
-#include <map>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "src/io/probe_table.h"
@@ -77,23 +75,9 @@ void AttachSliding(ProbeData& data, int table, const std::vector<SlidingRecord>&
 // held at a time, besides the rows kept.
 void AttachSlidingTable(ProbeData& data, int table, const std::string& path, SlidingRows keep);
 
-// What both run on: rows given one at a time in table order (Add), one contiguous block of
-// (state, direction) buffered; Finish attaches the last block and adds the warnings.
-class SlidingAttacher {
- public:
-  SlidingAttacher(ProbeData& data, int table, SlidingRows keep);
-  void Add(const SlidingRecord& row);
-  void Finish();
-
- private:
-  void AttachBlock();
-  ProbeData& data_;
-  int table_;
-  std::map<std::pair<std::string, int>, std::vector<int>> candidates_;  // paths per (state, direction), in order
-  std::map<std::pair<std::string, int>, int> blocks_seen_;
-  std::vector<char> kept_;  // per record: its rows are kept
-  std::vector<SlidingRecord> block_;
-  int dropped_ = 0, mismatched_ = 0;
-};
+// The record whose sliding rows make `path`'s sliding fabric: its largest converged amplitude
+// (-1 when none converged). SlidingRows::kFabric keeps these rows, and the point analysis
+// draws the fabric from them.
+int FabricRecord(const ProbeData& data, const ProbePath& path);
 
 }  // namespace granprobe
