@@ -103,7 +103,9 @@ int Wait(pid_t pid) {
 // The number of task records in a journal.
 int JournalTasks(const std::string& folder) {
   if (!fs::exists(folder + "/journal")) return 0;
-  return static_cast<int>(ReadJournal(folder + "/journal").records.size());
+  int n = 0;
+  ScanJournal(folder + "/journal", [&n](const std::string&, const JournalSpan&) { ++n; });
+  return n;
 }
 
 // The campaign folder is the analysis's input: a campaign given a state by a path relative
@@ -389,32 +391,33 @@ TEST(Campaign, TaskRecordsRoundTripExactlyAndATornJournalTailIsDropped) {
   const std::string whole = Slurp(path);
   // A run killed while appending: the last record is cut short.
   std::ofstream(path, std::ios::binary | std::ios::trunc) << whole.substr(0, whole.size() - 3);
-  const JournalContents jc = ReadJournal(path);
-  ASSERT_EQ(jc.records.size(), 1u);
-  EXPECT_EQ(jc.records[0], text);
+  // Scanned one record at a time (a resume keeps only the spans), each read again by its span.
+  auto scan = [&path](std::vector<std::string>* bodies, std::vector<JournalSpan>* spans) {
+    return ScanJournal(path, [&](const std::string& body, const JournalSpan& span) {
+      bodies->push_back(body);
+      spans->push_back(span);
+    });
+  };
+  std::vector<std::string> bodies;
+  std::vector<JournalSpan> spans;
+  const JournalContents jc = scan(&bodies, &spans);
+  ASSERT_EQ(bodies.size(), 1u);
+  EXPECT_EQ(bodies[0], text);
   EXPECT_EQ(jc.fingerprint, fp);
   EXPECT_LT(jc.valid_bytes, jc.file_bytes);
   {
     JournalWriter w(path, fp, jc.valid_bytes, jc.file_bytes);  // cuts the torn tail, appends after it
     w.Append(text);
   }
-  const JournalContents again = ReadJournal(path);
-  EXPECT_EQ(again.records.size(), 2u);
+  bodies.clear();
+  spans.clear();
+  const JournalContents again = scan(&bodies, &spans);
+  EXPECT_EQ(bodies, (std::vector<std::string>{text, text}));
   EXPECT_EQ(again.valid_bytes, again.file_bytes);
+  EXPECT_EQ(again.fingerprint, fp);
   EXPECT_TRUE(FingerprintChanges(fp, fp).empty());
-  // Scanned one record at a time (a resume keeps only the spans), each read again by its span.
-  std::vector<JournalSpan> spans;
-  std::vector<std::string> bodies;
-  const JournalContents scanned = ScanJournal(path, [&](const std::string& body, const JournalSpan& span) {
-    bodies.push_back(body);
-    spans.push_back(span);
-  });
-  EXPECT_EQ(bodies, again.records);
-  EXPECT_TRUE(scanned.records.empty());
-  EXPECT_EQ(scanned.valid_bytes, again.valid_bytes);
-  EXPECT_EQ(scanned.fingerprint, fp);
   ASSERT_EQ(spans.size(), 2u);
-  EXPECT_EQ(spans[1].offset + spans[1].bytes, scanned.valid_bytes);
+  EXPECT_EQ(spans[1].offset + spans[1].bytes, again.valid_bytes);
   for (std::size_t r = 0; r < spans.size(); ++r) EXPECT_EQ(ReadJournalRecord(path, spans[r]), bodies[r]);
   // A record changed after the scan is refused, naming its place.
   {

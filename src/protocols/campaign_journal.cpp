@@ -36,18 +36,19 @@ std::string Frame(const std::string& body) {
   return head + body;
 }
 
-// The record starting at `pos` of `data`: its body, and the position after it; false if the
-// record is torn or corrupted.
-bool NextRecord(const std::string& data, std::size_t& pos, std::string& body) {
-  const std::size_t eol = data.find('\n', pos);
-  if (eol == std::string::npos) return false;
+// The framed record at the stream's position ("record <bytes> <fnv64 hex>\n<body>"): its body,
+// and the frame's length in *frame_bytes; false if it is torn or corrupted (or the stream is
+// at its end). `max_bytes` bounds the body (the file's size: a corrupted header cannot make
+// it allocate more).
+bool ReadFrame(std::istream& in, std::size_t max_bytes, std::string& body, std::size_t* frame_bytes) {
+  std::string head;
+  if (!std::getline(in, head) || in.eof()) return false;  // no header, or one without its newline
   std::size_t bytes = 0;
   std::uint64_t hash = 0;
-  if (std::sscanf(data.c_str() + pos, "record %zu %" SCNx64, &bytes, &hash) != 2) return false;
-  if (eol + 1 + bytes > data.size()) return false;
-  body = data.substr(eol + 1, bytes);
-  if (Fnv1a(body) != hash) return false;
-  pos = eol + 1 + bytes;
+  if (std::sscanf(head.c_str(), "record %zu %" SCNx64, &bytes, &hash) != 2 || bytes > max_bytes) return false;
+  body.resize(bytes);
+  if (!in.read(body.data(), static_cast<std::streamsize>(bytes)) || Fnv1a(body) != hash) return false;
+  *frame_bytes = head.size() + 1 + bytes;
   return true;
 }
 
@@ -63,7 +64,10 @@ std::string Show(const nlohmann::json& v) {
   }
   if (v.is_array()) {
     std::string out;
-    for (const auto& e : v) out += (out.empty() ? "" : ",") + Show(e);
+    for (const auto& e : v) {
+      if (!out.empty()) out += ',';
+      out += Show(e);
+    }
     return out;
   }
   return v.dump();
@@ -78,24 +82,15 @@ JournalContents ScanJournal(const std::string& path,
   JournalContents out;
   std::error_code ec;
   out.file_bytes = static_cast<std::size_t>(std::filesystem::file_size(path, ec));
-  // One framed record at a time ("record <bytes> <fnv64 hex>\n<body>"): false at the end of
-  // the intact prefix (a torn or corrupted record, or the end of the file).
-  std::string head, body;
-  auto next = [&](JournalSpan& span) {
+  std::string body;
+  JournalSpan span;
+  auto next = [&] {
     span.offset = out.valid_bytes;
-    if (!std::getline(in, head) || in.eof()) return false;  // no header, or one without its newline
-    std::size_t bytes = 0;
-    std::uint64_t hash = 0;
-    if (std::sscanf(head.c_str(), "record %zu %" SCNx64, &bytes, &hash) != 2) return false;
-    if (bytes > out.file_bytes) return false;
-    body.resize(bytes);
-    if (!in.read(body.data(), static_cast<std::streamsize>(bytes)) || Fnv1a(body) != hash) return false;
-    span.bytes = head.size() + 1 + bytes;
+    if (!ReadFrame(in, out.file_bytes, body, &span.bytes)) return false;
     out.valid_bytes += span.bytes;
     return true;
   };
-  JournalSpan span;
-  Require(next(span), path + ": not a granprobe campaign journal (no intact first record)");
+  Require(next(), path + ": not a granprobe campaign journal (no intact first record)");
   try {
     out.fingerprint = nlohmann::json::parse(body);
   } catch (const std::exception&) {
@@ -103,25 +98,16 @@ JournalContents ScanJournal(const std::string& path,
   }
   Require(out.fingerprint.is_object() && out.fingerprint.contains("format"),
           path + ": not a granprobe campaign journal (no format in its first record)");
-  while (next(span)) record(body, span);
-  return out;
-}
-
-JournalContents ReadJournal(const std::string& path) {
-  std::vector<std::string> records;
-  JournalContents out = ScanJournal(path, [&](const std::string& body, const JournalSpan&) { records.push_back(body); });
-  out.records = std::move(records);
+  while (next()) record(body, span);
   return out;
 }
 
 std::string ReadJournalRecord(const std::string& path, const JournalSpan& span) {
   std::ifstream in(path, std::ios::binary);
-  std::string frame(span.bytes, '\0');
   in.seekg(static_cast<std::streamoff>(span.offset));
-  in.read(frame.data(), static_cast<std::streamsize>(frame.size()));
-  std::size_t pos = 0;
   std::string body;
-  Require(in && NextRecord(frame, pos, body) && pos == frame.size(),
+  std::size_t bytes = 0;
+  Require(in && ReadFrame(in, span.bytes, body, &bytes) && bytes == span.bytes,
           path + ": the record at byte " + std::to_string(span.offset) + " changed since it was read");
   return body;
 }

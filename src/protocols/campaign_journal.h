@@ -13,23 +13,21 @@
 namespace granprobe {
 
 struct JournalContents {
-  nlohmann::json fingerprint;        // the first record
-  std::vector<std::string> records;  // the task records, in the order they were appended
-  std::size_t valid_bytes = 0;       // length of the intact prefix (a torn tail is dropped)
+  nlohmann::json fingerprint;   // the first record
+  std::size_t valid_bytes = 0;  // length of the intact prefix (a torn tail is dropped)
   std::size_t file_bytes = 0;
 };
-
-// Reads `path`; InputError naming the file if it is not a campaign journal at all.
-JournalContents ReadJournal(const std::string& path);
 
 // Where a task record lies in the journal file (its frame: header and body).
 struct JournalSpan {
   std::size_t offset = 0, bytes = 0;
 };
-// The same read one record at a time: `record` gets each intact task record's body and span,
-// in order, and the contents returned have no `records`. A journal is about the size of the
-// campaign's sliding table (111 MB for the paper preset's sample), so a resume holds only
-// the spans (ReadJournalRecord reads a record again).
+
+// Reads `path` one record at a time: `record` gets each intact task record's body and span,
+// in the order they were appended. A journal is about the size of the campaign's sliding
+// table (111 MB for the paper preset's sample), so a resume holds only the spans
+// (ReadJournalRecord reads a record again). InputError naming the file if it is not a
+// campaign journal at all.
 JournalContents ScanJournal(const std::string& path,
                             const std::function<void(const std::string& body, const JournalSpan& span)>& record);
 // The body of the record at `span` of `path`, its checksum verified (InputError otherwise).
