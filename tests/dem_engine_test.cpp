@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <random>
 
 #include "solvers/dem/dem_engine.h"
@@ -15,6 +16,8 @@
 #include "src/protocols/dem_probe.h"
 #include "src/io/state_file.h"
 #include "src/model/contacts.h"
+#include "src/model/error.h"
+#include "src/model/observables.h"
 #include "tests/test_util.h"
 
 namespace granprobe {
@@ -237,6 +240,58 @@ TEST(DemEngine, ProbeRelaxesBelowTheOldRoundingFloor) {
     std::printf("  k = %g: %d steps, residual %.3g\n", rec.amplitude, rec.summary.iterations, rec.summary.residuals.Max());
     EXPECT_LT(rec.summary.residuals.Max(), 3e-10);
   }
+}
+
+// A tolerance below what double precision resolves in the positions (kDemFloorFactor·
+// RoundingFloor, K_N·ε·L/P) is refused before any step, by the engine, the explicit probe and
+// the command line (exit 2, nothing written): the engine's residual stalls at 1–2.4 K_N·ε·L/P,
+// and such a tolerance ran until the step budget (16 s at 1 400 disks for 3·10⁵ steps). Four
+// times the floor is reached from a perturbed state.
+TEST(DemEngine, RefusesAToleranceBelowTheRoundingOfItsPositions) {
+  Parameters p;
+  p.kn = p.kt = 1e4;
+  State st = testing::RandomGas(120, 0.4, 3, p);
+  EnthalpyMinimizationOptions mo;
+  mo.tol = 1e-9;
+  MinimizeEnthalpy(st, mo);
+  st.s[7] += Vec2(1e-7, 0);  // out of equilibrium: the engine must step
+  EvaluateContacts(st);
+  const State given = st;
+  const double bound = DemToleranceBound(st);
+  EXPECT_DOUBLE_EQ(bound, kDemFloorFactor * RoundingFloor(st));
+  DemSolver solver;
+  StopRule rule;
+  rule.equilibrium_tol = 0.5 * bound;
+  EXPECT_THROW(solver.Advance(st, rule, AdvanceOptions{}), InputError);
+  EXPECT_EQ(testing::DifferentBits(given, st), "");
+  DemProbeOptions po;
+  po.tol = 0.5 * bound;
+  EXPECT_THROW(FollowStressPathDem(st, Vec3(0, 1, 0), 1e-2, {1}, po), InputError);
+
+  const std::string dir = testing::TempDir("dem_unreachable");
+  WriteState(st, dir + "/in.h5");
+  char below[32];
+  std::snprintf(below, sizeof below, "%.3g", 0.5 * bound);
+  const auto eq = testing::RunCli("equilibrate " + dir + "/in.h5 -o " + dir + "/out.h5 --engine dem --quiet --tol " + below);
+  EXPECT_EQ(eq.exit_code, 2) << eq.err;
+  EXPECT_NE(eq.err.find("tol " + std::string(below) + " is below what double precision resolves in this state's positions"),
+            std::string::npos)
+      << eq.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out.h5"));
+  const auto pr = testing::RunCli("probe " + dir + "/in.h5 --solver dem --polish --set neutral --amplitudes 1 --quiet --tol " +
+                         std::string(below) + " -o " + dir + "/p.csv");
+  EXPECT_EQ(pr.exit_code, 2) << pr.err;
+  EXPECT_NE(pr.err.find("is below what double precision resolves in this state's positions"), std::string::npos)
+      << pr.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.csv"));
+
+  rule.equilibrium_tol = 4 * RoundingFloor(st);
+  AdvanceOptions ao;
+  ao.max_steps = 200000;
+  const AdvanceSummary s = solver.Advance(st, rule, ao);
+  std::printf("  bound %.3g; at 4 K_N.eps.L/P: %s\n", bound, s.BriefReport().c_str());
+  EXPECT_TRUE(s.ok()) << s.BriefReport();
+  EXPECT_LT(s.residuals.Max(), rule.equilibrium_tol);
 }
 
 }  // namespace

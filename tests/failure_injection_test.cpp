@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -19,6 +20,7 @@
 #include "solvers/quasistatic/sparse_solver.h"
 #include "src/io/probe_table.h"
 #include "src/io/state_file.h"
+#include "src/model/observables.h"
 #include "src/protocols/assembly.h"
 #include "tests/test_util.h"
 
@@ -28,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::RunCli;
 
-const std::string& Packing() {  // 120 disks, κ = 10³, frictionless, polished to 1e-9
+const std::string& Packing() {  // 120 disks, κ = 10³, frictionless, minimized (max|F| 5.9e-12)
   static const std::string path = [] {
     const std::string p = testing::TempDir("inject") + "/iso.h5";
     const auto r = RunCli("assemble -o " + p + " --n 120 --kappa 1e3 --seed 11 --method minimize --quiet");
@@ -44,7 +46,10 @@ TEST(FailureInjection, DivergingDemIsAFailureAndLeavesTheStateAsGiven) {
   const State given = st;
   DemSolver solver{DemSolverOptions{}};
   StopRule rule;
-  rule.equilibrium_tol = 1e-14;  // below the input's residual (1e-9): the engine must step
+  // Below the input's residual (5.9·10⁻¹², 2.4 K_N·ε·L/P), so the engine must step, and at
+  // twice the smallest tolerance it accepts (DemToleranceBound).
+  rule.equilibrium_tol = RoundingFloor(st);
+  ASSERT_LT(rule.equilibrium_tol, ComputeResiduals(st, FindRattlers(st)).Max());
   AdvanceOptions ao;
   ao.max_steps = 5000;
   const AdvanceSummary s = solver.Advance(st, rule, ao);
@@ -54,9 +59,11 @@ TEST(FailureInjection, DivergingDemIsAFailureAndLeavesTheStateAsGiven) {
   EXPECT_LE(s.steps, 1000);  // detected at the first check
   EXPECT_EQ(testing::DifferentBits(given, st), "");
   // The same through the command line: exit 1, the record on stderr, no output file.
+  char tol[32];
+  std::snprintf(tol, sizeof tol, "%.17g", rule.equilibrium_tol);
   const std::string dir = testing::TempDir("inject_dem");
   WriteState(given, dir + "/exploding.h5");
-  const auto r = RunCli("equilibrate " + dir + "/exploding.h5 -o " + dir + "/out.h5 --tol 1e-14 --quiet");
+  const auto r = RunCli("equilibrate " + dir + "/exploding.h5 -o " + dir + "/out.h5 --quiet --tol " + tol);
   std::printf("  cli: exit %d: %s", r.exit_code, r.err.c_str());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("diverged"), std::string::npos);

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "src/model/error.h"
 
@@ -24,6 +25,18 @@ Observation ToObservation(const DemObservation& d, int n) {
 }
 }  // namespace
 
+void RequireReachableDemTolerance(const State& state, double tol) {
+  const double bound = DemToleranceBound(state);
+  if (tol >= bound) return;
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "dem: tol %.3g is below what double precision resolves in this state's positions: K_N.eps.L/P = %.3g P.d "
+                "(L the largest entry of the cell matrix; the explicit engine's residual stalls at 1-2.4 of it); the "
+                "smallest tolerance accepted is %g of it, %.3g P.d",
+                tol, RoundingFloor(state), kDemFloorFactor, bound);
+  throw InputError(buf);
+}
+
 DemSolver::DemSolver(const DemSolverOptions& options) : options_(options) { options_.Validate(); }
 
 void ClearDemData(State& state) {
@@ -37,6 +50,7 @@ void ClearDemData(State& state) {
 
 AdvanceSummary DemSolver::Advance(State& state, const StopRule& rule, const AdvanceOptions& options) {
   options.Validate();
+  if (rule.equilibrium_tol > 0) RequireReachableDemTolerance(state, rule.equilibrium_tol);
   const auto t0 = std::chrono::steady_clock::now();
   DemEngine engine(state, rule.relaxation ? options_.relaxation : options_.loading);
   const int n = state.NumDisks();

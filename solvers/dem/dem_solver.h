@@ -2,6 +2,7 @@
 #pragma once
 #include "solvers/dem/dem_engine.h"
 #include "solvers/dem/dem_options.h"
+#include "src/model/observables.h"
 #include "src/protocols/engine.h"
 
 namespace granprobe {
@@ -16,7 +17,9 @@ class DemSolver : public Engine {
   // Checkpoints: at absolute steps that are multiples of checkpoint_every (rounded up to a
   // multiple of check_every) the pair list is rebuilt and the state exported; resuming from
   // it reproduces the trajectory bit for bit.
+  // An equilibrium_tol below DemToleranceBound(state) is an InputError, before any step.
   AdvanceSummary Advance(State& state, const StopRule& rule, const AdvanceOptions& options) override;
+  double SmallestTolerance(const State& state) const override { return DemToleranceBound(state); }
   const DemSolverOptions& options() const { return options_; }
 
  private:
@@ -26,5 +29,9 @@ class DemSolver : public Engine {
 // Removes the integrator data of a DemEngine from state.extra (after a protocol changed the
 // contacts or parameters, the stored forces are stale).
 void ClearDemData(State& state);
+
+// InputError unless `tol` is at least DemToleranceBound(state): the message names the tolerance,
+// the rounding floor of the state's positions and the smallest tolerance accepted.
+void RequireReachableDemTolerance(const State& state, double tol);
 
 }  // namespace granprobe

@@ -33,7 +33,7 @@ struct EquilibrateArgs {
 // back lower. That relaxation aims at a tenth of the
 // tolerance, but not below twice the residual the engine reached (`reached`, its own rounding
 // floor when the tolerance is near it: a polish aiming below that fails slowly) nor below
-// ReachableToleranceBound, nor above half the tolerance.
+// the engine's SmallestTolerance, nor above half the tolerance.
 struct ReadBack {
   Residuals residuals;
   bool relaxed_again = false;
@@ -44,8 +44,8 @@ ReadBack RelaxAsRead(State& st, Engine& engine, const EquilibrateOptions& option
   if (out.residuals.Below(options.tol)) return out;
   EquilibrateOptions again = options;
   again.tol = std::max(0.1 * options.tol, std::min(0.5 * options.tol, 2 * reached));
-  // Nor below what the quasistatic engine can reach (it refuses such a tolerance).
-  again.tol = std::max(again.tol, ReachableToleranceBound(st));
+  // Nor below what the engine resolves (it refuses such a tolerance).
+  again.tol = std::max(again.tol, engine.SmallestTolerance(st));
   if (again.tol >= options.tol) return out;
   AdvanceOptions adv;
   adv.check_every = check_every;

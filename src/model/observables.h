@@ -86,6 +86,15 @@ inline double ReachableToleranceBound(const State& state) {
   return kIncrementFloorFactor * IncrementRoundingFloor(state);
 }
 
+// The explicit engine's counterpart. Its unknowns are the absolute positions, so its residual
+// stalls near RoundingFloor (K_N·ε·L/P): aiming below it, the DEM ended at 1.4–2.4 of it, and
+// it was never seen below 0.99 of it (150 to 22 400 disks, κ = 10³ and 10⁴, docs/dem.md). A
+// tolerance below kDemFloorFactor of it is refused at once (RequireReachableDemTolerance)
+// instead of stepping until the budget is spent. (Between the bound and about 2 RoundingFloor
+// a tolerance may or may not be reached, depending on the state.)
+constexpr double kDemFloorFactor = 0.5;
+inline double DemToleranceBound(const State& state) { return kDemFloorFactor * RoundingFloor(state); }
+
 double SlidingFraction(const State& state);
 
 }  // namespace granprobe

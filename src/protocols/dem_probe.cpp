@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "solvers/dem/dem_engine.h"
+#include "solvers/dem/dem_solver.h"
 #include "src/model/contacts.h"
 #include "src/model/error.h"
 #include "src/model/observables.h"
@@ -95,6 +96,7 @@ KinematicSlipResult KinematicSlips(const State& from, const State& to) {
 PathResult FollowStressPathDem(const State& state, const Vec3& dsig_direction, double base,
                                const std::vector<double>& amplitudes, const DemProbeOptions& options) {
   options.Validate();
+  RequireReachableDemTolerance(state, options.tol);
   Require(dsig_direction.allFinite() && dsig_direction.norm() > 0,
           "FollowStressPathDem: the direction must be finite and non-zero");
   Require(std::isfinite(base) && base > 0, "FollowStressPathDem: base = " + FormatNumber(base) + ": must be > 0");

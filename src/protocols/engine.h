@@ -72,6 +72,9 @@ class Engine {
   // Advances `state` (in place) under state.control until `rule` holds or the budget is spent.
   // kConverged: the rule held; kNoConvergence: budget exhausted (state = where it stopped).
   virtual AdvanceSummary Advance(State& state, const StopRule& rule, const AdvanceOptions& options) = 0;
+  // The smallest StopRule::equilibrium_tol the engine accepts on `state` (a smaller one is an
+  // InputError: below what double precision resolves in its unknowns). 0: no bound.
+  virtual double SmallestTolerance(const State& /*state*/) const { return 0.0; }
 };
 
 }  // namespace granprobe

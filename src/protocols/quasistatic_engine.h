@@ -8,6 +8,7 @@
 #include <string>
 
 #include "solvers/quasistatic/quasistatic_solver.h"
+#include "src/model/observables.h"
 #include "src/protocols/engine.h"
 
 namespace granprobe {
@@ -25,6 +26,7 @@ class QuasistaticEngine : public Engine {
   explicit QuasistaticEngine(QuasistaticEngineOptions options = {});
   std::string Name() const override { return "quasistatic"; }
   AdvanceSummary Advance(State& state, const StopRule& rule, const AdvanceOptions& options) override;
+  double SmallestTolerance(const State& state) const override { return ReachableToleranceBound(state); }
   // Summary of the last Newton solve (diagnosis).
   const StepSummary& last_step() const { return last_; }
 

@@ -252,7 +252,7 @@ class CallbacksAndGilTest(unittest.TestCase):
             if len(steps) == 3:
                 raise KeyboardInterrupt
         with self.assertRaises(KeyboardInterrupt):
-            gp.equilibrate(gp.State.from_arrays(s.positions, s.radii, s.cell), tol=1e-12, max_steps=10**6,
+            gp.equilibrate(gp.State.from_arrays(s.positions, s.radii, s.cell), tol=1e-10, max_steps=10**6,
                            progress=stop_equilibrate)
         self.assertEqual(len(steps), 3)
 
