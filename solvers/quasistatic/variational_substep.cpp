@@ -894,226 +894,345 @@ bool MovedContactSearch(const std::unique_ptr<ResidualSystem>& sys, const Eigen:
 
 }  // namespace
 
-SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
-                                      const QuasistaticOptions& o, VariationalSolvers& ls, const SubstepGuess& guess) {
-  SubstepResult res;
-  const double pressure = reference.params.pressure;
-  const double mu = reference.params.mu;
-  const int min_contacts = mu > 0 ? 2 : 3;
-  ResidualOptions exact;
-  exact.geometric = o.geometric;
-  exact.fixed_pattern = true;
+namespace {
 
-  Builder builder(reference, load, rattler_in);
-  std::unique_ptr<ResidualSystem> sys = builder.Build();
-  if (AddNearPairs(*sys, o.contact_skin, builder) > 0) sys = builder.Build();
-  std::uint64_t system_id = ++ls.systems_built;
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(sys->num_dofs());
-  Evaluation ev;
-  sys->Evaluate(x, exact, &ev, nullptr);
+// One sub-step's iteration (SolveSubstepVariational): the system and its iterate, and what
+// the iterations remember between them. Run is the loop; each other method is one step of an
+// iteration. A step that ends the sub-step returns kStop, with the result in res_.
+class SubstepIteration {
+ public:
+  SubstepIteration(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
+                   const QuasistaticOptions& o, VariationalSolvers& ls, const SubstepGuess& guess);
+  SubstepResult Run();
+
+ private:
+  enum class Next { kOn, kNextIteration, kConverged, kStop };
+  // The frozen-threshold Hessian and the exact tangent at x_ (the kinks on their stiff side),
+  // and the factor of H + Λ. Options point into the struct's own members: built in place.
+  struct Linearization {
+    std::vector<double> s;  // thresholds
+    int kinks = 0;
+    std::vector<char> mask;
+    ResidualOptions frozen;
+    std::vector<char> exact_mask;
+    ResidualOptions tangent;
+    Evaluation eh, eh_frozen;
+    std::vector<signed char> elements;
+    bool reuse = false;
+    std::vector<int> weak;
+    Shift shift;
+    int shifted = 0;  // shift.disks before the direction's solves (the trace)
+    FactorInfo fi;
+  };
+  struct Direction {
+    Eigen::VectorXd rhs, d;
+    double frozen_length = 0;  // of the frozen-threshold direction, over the disks' dofs
+    int krylov = 0;
+    bool newton = false, stalled = false;
+  };
+
+  void Rebuild(const std::vector<int>& join);
+  auto Rebuilder() {
+    return [this](const std::vector<int>& join) { Rebuild(join); };
+  }
+  Next TestIterate();
+  bool RelaxIfStalled(int it);
+  Next Linearize(int it, Linearization* lin);
+  Next ChooseDirection(int it, Linearization& lin, Direction* dir);
+  Next LineStep(int it, const Linearization& lin, const Direction& dir);
+
+  const QuasistaticOptions& o_;
+  VariationalSolvers& ls_;
+  const double pressure_, kn_, mu_;
+  const int min_contacts_;
+  ResidualOptions exact_;
+  Builder builder_;
+  std::unique_ptr<ResidualSystem> sys_;
+  std::uint64_t system_id_ = 0;
+  Eigen::VectorXd x_;
+  Evaluation ev_;
   // options.frozen_thresholds: the thresholds of the start, kept (the convex problem).
-  std::vector<double> fixed_thresholds;
-  if (o.frozen_thresholds) {
-    fixed_thresholds = FrictionThresholds(ev, mu);
-    exact.thresholds = &fixed_thresholds;
-    sys->Evaluate(x, exact, &ev, nullptr);
-  }
-  // The start: the previous sub-step's increment extrapolated (PredictedStart), when there is one.
-  if (const Eigen::VectorXd y = PredictedStart(*sys, guess); y.size() == x.size()) {
-    x = y;
-    sys->Evaluate(x, exact, &ev, nullptr);
-  }
-  size_t history_from = 0;
-  bool early_checked = false;  // early_contact_check done for this system
-  bool after_rebuild = false;  // the next Newton system is the first after a rebuild
+  std::vector<double> fixed_thresholds_;
+  SubstepResult res_;
+  Norms nm_;  // of the current iterate (TestIterate)
+  size_t history_from_ = 0;
+  bool early_checked_ = false;  // early_contact_check done for this system
+  bool after_rebuild_ = false;  // the next Newton system is the first after a rebuild
   // The iterate of the last contact search (contact_search_move): the start's contacts are
   // those of the reference.
-  Eigen::VectorXd x_searched = Eigen::VectorXd::Zero(sys->num_dofs());
-  auto rebuild = [&](const std::vector<int>& join) {
-    for (int i : join) builder.rattler()[i] = false;
-    auto next = builder.Build();
-    x = MapUnknowns(*sys, x, *next);
-    sys = std::move(next);
-    system_id = ++ls.systems_built;
-    sys->Evaluate(x, exact, &ev, nullptr);
-    history_from = res.history.size();
-    early_checked = false;
-    x_searched = x;
-    after_rebuild = true;
-  };
-  int structural_changes = 0;
-  std::optional<State> separated;  // the converged iterate's state, rattlers separated
-  bool converged = false;
-  double prev_residual = 0, prev_eta = 0.1;
-  int last_cluster = -4;  // the iteration of the last stall relaxation
-  int first_krylov = 0;  // GMRES iterations of the first Newton system (FactorReusable)
+  Eigen::VectorXd x_searched_;
+  int structural_changes_ = 0;
+  std::optional<State> separated_;  // the converged iterate's state, rattlers separated
+  double prev_residual_ = 0, prev_eta_ = 0.1;
+  int last_cluster_ = -4;  // the iteration of the last stall relaxation
+  int first_krylov_ = 0;  // GMRES iterations of the first Newton system (FactorReusable)
   // A shift of every disk after a line search that could take almost nothing of its
   // direction (collective_shift_step: a collective soft mode); its level (AddCollectiveShift).
-  int collective_level = -1;
+  int collective_level_ = -1;
+  SparseMatrix h_, jac_;
+};
+
+SubstepIteration::SubstepIteration(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
+                                   const QuasistaticOptions& o, VariationalSolvers& ls, const SubstepGuess& guess)
+    : o_(o),
+      ls_(ls),
+      pressure_(reference.params.pressure),
+      kn_(reference.params.kn),
+      mu_(reference.params.mu),
+      min_contacts_(mu_ > 0 ? 2 : 3),
+      builder_(reference, load, rattler_in) {
+  exact_.geometric = o.geometric;
+  exact_.fixed_pattern = true;
+  sys_ = builder_.Build();
+  if (AddNearPairs(*sys_, o.contact_skin, builder_) > 0) sys_ = builder_.Build();
+  system_id_ = ++ls.systems_built;
+  x_ = Eigen::VectorXd::Zero(sys_->num_dofs());
+  sys_->Evaluate(x_, exact_, &ev_, nullptr);
+  if (o.frozen_thresholds) {
+    fixed_thresholds_ = FrictionThresholds(ev_, mu_);
+    exact_.thresholds = &fixed_thresholds_;
+    sys_->Evaluate(x_, exact_, &ev_, nullptr);
+  }
+  // The start: the previous sub-step's increment extrapolated (PredictedStart), when there is one.
+  if (const Eigen::VectorXd y = PredictedStart(*sys_, guess); y.size() == x_.size()) {
+    x_ = y;
+    sys_->Evaluate(x_, exact_, &ev_, nullptr);
+  }
+  x_searched_ = Eigen::VectorXd::Zero(sys_->num_dofs());
   // A factor with a collective shift is not inherited: its shift is not this sub-step's.
   if (ls.factor_collective) ls.force_refactor = true;
-  SparseMatrix h, jac;
-  for (int it = 0; it <= o.max_iterations; ++it) {
-    const Norms nm = Measure(*sys, ev, pressure);
-    res.history.push_back(nm.max);
-    if (!IterateIsSound(*sys, x, nm.max, o.max_strain, &res)) return res;
-    // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
-    const bool at_floor = nm.max < 2 * o.tol && res.history.size() >= 3 &&
-                          nm.max >= 0.5 * res.history[res.history.size() - 3];
-    if (!early_checked && nm.max < o.early_contact_check * o.tol && nm.max >= o.tol) {
-      early_checked = true;
-      if (EarlyContactCheck(*sys, x, o, min_contacts, nm.max, builder, &structural_changes, &res, rebuild)) continue;
-    }
-    if (nm.max < o.tol || at_floor) {
-      const AtTolerance next = CheckAtTolerance(sys, x, exact, o, min_contacts, nm.max, builder, &structural_changes,
-                                                &res, rebuild, &separated);
-      if (next == AtTolerance::kFailed) return res;
-      if (next == AtTolerance::kRebuilt) continue;
+}
+
+void SubstepIteration::Rebuild(const std::vector<int>& join) {
+  for (int i : join) builder_.rattler()[i] = false;
+  auto next = builder_.Build();
+  x_ = MapUnknowns(*sys_, x_, *next);
+  sys_ = std::move(next);
+  system_id_ = ++ls_.systems_built;
+  sys_->Evaluate(x_, exact_, &ev_, nullptr);
+  history_from_ = res_.history.size();
+  early_checked_ = false;
+  x_searched_ = x_;
+  after_rebuild_ = true;
+}
+
+SubstepResult SubstepIteration::Run() {
+  bool converged = false;
+  for (int it = 0; it <= o_.max_iterations; ++it) {
+    const Next test = TestIterate();
+    if (test == Next::kStop) return std::move(res_);
+    if (test == Next::kNextIteration) continue;
+    if (test == Next::kConverged) {
       converged = true;
       break;
     }
-    if (it == o.max_iterations) break;
-    // A slow iteration first relaxes the disks that carry its residual (stall_relax_sweeps).
-    if (o.stall_relax_sweeps > 0 && Stalled(res.history, history_from, o.stall_relax_ratio) && it >= last_cluster + 4) {
-      last_cluster = it;
-      if (RelaxStalledCluster(*sys, exact, o, nm.max, x, &ev, ls)) {
-        ++res.stall_relaxations;
-        res.iterations = it + 1;
-        continue;
-      }
-    }
-
-    // The frozen-threshold Hessian and the exact tangent at x, the kinks on their stiff side.
-    const std::vector<double> s = o.frozen_thresholds ? fixed_thresholds : FrictionThresholds(ev, mu);
-    int kinks = 0;
-    std::vector<char> mask =
-        KinkMask(*sys, x, ev, o.kink_margin, 1e-2 * pressure / reference.params.kn, &kinks);
-    if (o.verbosity >= 3) TraceDiskContacts(*sys, ev, mask, nm.worst_disk);
-    ResidualOptions frozen = exact;
-    frozen.thresholds = &s;
-    frozen.symmetric = true;
-    frozen.stick_tangent = &mask;
-    // The exact tangent takes the stiff side only where rounding decides (contacts that slid
-    // into the reference sit on their limit to the last bit): elsewhere it is the derivative,
-    // and Newton converges quadratically once the sliding set is right.
-    int exact_kinks = 0;
-    std::vector<char> exact_mask = KinkMask(*sys, x, ev, 1e-12, 0.0, &exact_kinks);
-    ResidualOptions tangent = exact;
-    tangent.stick_tangent = &exact_mask;
-    Evaluation eh;
-    const TangentBlocks tangent_blocks = EvaluateTangent(*sys, x, tangent, ev, mask, ls, &eh, &jac);
-    // The element of each contact in H: a factor of the same system with few changes is kept.
-    const std::vector<signed char> elements = ContactElements(eh, mask);
-    bool reuse = FactorReusable(ls, *sys, system_id, elements, it, first_krylov, o);
-    // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
-    std::vector<int> weak;
-    Evaluation eh_frozen;
-    Shift shift = FrozenHessian(*sys, x, frozen, ev.residual, o, collective_level, ls, &tangent_blocks, &eh_frozen,
-                                reuse ? nullptr : &h, &weak);
-    const int shifted = shift.disks;
-    FactorInfo fi;
-    fi.status = FactorStatus::kOk;
-    if (!reuse) fi = FactorShiftedHessian(*sys, system_id, h, elements, o, &shift, ls);
-    if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
-    // Direction: Newton on the exact residual, preconditioned by the factor; the frozen-
-    // threshold direction if that is no descent direction of the potential.
-    const Eigen::VectorXd rhs = -ev.residual;
-    const Eigen::VectorXd weights = StressRowWeights(*sys, ev.area);
-    Eigen::VectorXd d;
-    int krylov = 0;
-    if (o.variational_newton) {
-      // After a rebuild (contacts formed, rattlers rejoined at a converged iterate) the
-      // residual is the new contacts' forces, local, and the Newton step their elastic
-      // response: solved tightly, it lands near the tolerance in one step.
-      const double fixed = after_rebuild ? o.rebuild_forcing : 0.0;
-      after_rebuild = false;
-      const KrylovSolve solve{rhs, weights, ForcingTerm(nm.max, prev_residual, o.tol, fixed, &prev_eta),
-                              o.max_krylov_iterations, ls};
-      bool gmres_ok = false;
-      fi = NewtonDirection(*sys, system_id, x, frozen, elements, o, solve, reuse, ls, &shift, &eh_frozen, &h, &jac, &d,
-                           &gmres_ok, &krylov);
-      if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
-      if (it == 0) first_krylov = gmres_ok ? krylov : o.max_krylov_iterations;
-      if (gmres_ok && Stalled(res.history, history_from))
-        StiffenNewtonKinks(*sys, x, exact, tangent, ev, shift, solve, o.verbosity, &exact_mask, &eh, &jac, &d, &krylov);
-    }
-    // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
-    // definite), and the yardstick of the Newton direction, which the non-associated tangent
-    // can make arbitrarily long (it may be singular where H is not: a disk pair whose mode only
-    // the μ-coupling drives).
-    const Eigen::VectorXd d_frozen = FrozenDirection(ls, rhs, krylov > 0);
-    if (d_frozen.size() == 0) {
-      res.status = StepSummary::Status::kFailure;
-      res.message = "Cholesky solve failed";
-      return res;
-    }
-    const int nd = sys->num_disk_dofs();
-    const double frozen_length = d_frozen.head(nd).cwiseAbs().maxCoeff();
-    // The GMRES iterate (converged or not) minimizes the linearized residual over a space
-    // that contains the frozen direction: it is used if it descends and is not too long.
-    const bool newton_ok = krylov > 0 && d.allFinite() &&
-                           d.head(nd).cwiseAbs().maxCoeff() <= o.newton_length_ratio * frozen_length;
-    bool newton = newton_ok && ev.residual.dot(d) < 0;
-    if (newton_ok && !newton) {
-      // Not a descent direction of the potential: the Newton step on the merit, if it
-      // decreases it; otherwise the frozen direction.
-      if (const double a = NewtonOnMerit(*sys, exact, nm.merit, pressure, d, x, &ev, ls); a > 0) {
-        if (o.verbosity >= 2)
-          std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
-                       nm.max, eh.n_sliding, krylov, a);
-        res.iterations = it + 1;
-        prev_residual = nm.max;
-        continue;
-      }
-    }
-    if (!newton && o.verbosity >= 3 && krylov > 0)
-      std::fprintf(stderr, "      newton rejected: finite %d, r.d %.3e, length ratio %.3e\n", (int)d.allFinite(),
-                   ev.residual.dot(d), d.head(nd).cwiseAbs().maxCoeff() / frozen_length);
-    if (!newton) d = d_frozen;
-    // A stalled frozen iteration (a two-cycle of frozen steps) gets consistent kinks and a
-    // line search on Π_s (below): a descent step of the convex problem.
-    const bool stalled = !newton && Stalled(res.history, history_from);
-    if (stalled) {
-      StiffenFrozenKinks(*sys, system_id, x, exact, frozen, s, ev, rhs, elements, o, collective_level, ls, &mask, &eh,
-                         &h, &shift, &fi, &d);
-      if (!fi.ok()) return FactorFailure(*sys, fi, it, std::move(res));
-    }
-    ++res.linear_solves;
-    const double slope0 = ev.residual.dot(d);
-    const double max_step = o.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
-    const LineSearchResult lsr =
-        SearchLine(*sys, x, d, exact, stalled ? &s : nullptr, slope0, std::min(o.max_step, max_step), &ev, ls);
-    if (o.verbosity >= 2)
-      std::fprintf(stderr,
-                   "    it %d: residual %.3e (disk %d), sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
-                   it, nm.max, nm.worst_disk, eh.n_sliding, kinks, shifted, newton ? "newton" : stalled ? "frozen, frozen line" : "frozen", krylov, lsr.step,
-                   lsr.evaluations);
-    res.iterations = it + 1;
-    prev_residual = nm.max;
-    UpdateCollectiveShift(lsr.step, lsr.step * d.head(nd).cwiseAbs().maxCoeff(), frozen_length, o, &collective_level,
-                          &res, ls);
-    if (lsr.step == 0) {
-      res.status = StepSummary::Status::kNoConvergence;
-      res.message = "line search found no descent at residual " + FormatNumber(nm.max);
-      return res;
-    }
-    x += lsr.step * d;
-    if (!weak.empty() && o.relax_floor > 0) RelaxWeakDisks(*sys, weak, exact, o, x, &ev, ls);
-    if (o.contact_search_move > 0 && !o.frozen_thresholds && structural_changes < kMaxStructuralChanges &&
-        LargestMoves(*sys, x, x_searched).moved > o.contact_search_move) {
-      // x_searched = x: by the rebuild, or here when nothing was found.
-      if (!MovedContactSearch(sys, x, o, min_contacts, builder, &structural_changes, &res, rebuild)) x_searched = x;
-    }
+    if (it == o_.max_iterations) break;
+    if (RelaxIfStalled(it)) continue;
+    Linearization lin;
+    if (Linearize(it, &lin) == Next::kStop) return std::move(res_);
+    Direction dir;
+    const Next chosen = ChooseDirection(it, lin, &dir);
+    if (chosen == Next::kStop) return std::move(res_);
+    if (chosen == Next::kNextIteration) continue;
+    if (LineStep(it, lin, dir) == Next::kStop) return std::move(res_);
   }
-  res.residual = res.history.back();
+  res_.residual = res_.history.back();
   if (!converged) {
-    res.status = StepSummary::Status::kNoConvergence;
-    res.message = "no convergence in " + std::to_string(o.max_iterations) + " iterations (residual " +
-                  FormatNumber(res.residual) + ")";
-    return res;
+    res_.status = StepSummary::Status::kNoConvergence;
+    res_.message = "no convergence in " + std::to_string(o_.max_iterations) + " iterations (residual " +
+                   FormatNumber(res_.residual) + ")";
+    return std::move(res_);
   }
-  FinishConvergedSubstep(*sys, x, ev, exact, builder.rattler(), &res, separated ? &*separated : nullptr);
-  return res;
+  FinishConvergedSubstep(*sys_, x_, ev_, exact_, builder_.rattler(), &res_, separated_ ? &*separated_ : nullptr);
+  return std::move(res_);
+}
+
+// The iterate measured: unsound (kStop), the contact checks (a rebuild: kNextIteration), at
+// the tolerance or its rounding floor (kConverged unless the contact set changed), or on.
+SubstepIteration::Next SubstepIteration::TestIterate() {
+  nm_ = Measure(*sys_, ev_, pressure_);
+  res_.history.push_back(nm_.max);
+  if (!IterateIsSound(*sys_, x_, nm_.max, o_.max_strain, &res_)) return Next::kStop;
+  // The rounding floor: below 2·tol and no longer decreasing (K_N·ε_machine per contact).
+  const bool at_floor = nm_.max < 2 * o_.tol && res_.history.size() >= 3 &&
+                        nm_.max >= 0.5 * res_.history[res_.history.size() - 3];
+  if (!early_checked_ && nm_.max < o_.early_contact_check * o_.tol && nm_.max >= o_.tol) {
+    early_checked_ = true;
+    if (EarlyContactCheck(*sys_, x_, o_, min_contacts_, nm_.max, builder_, &structural_changes_, &res_, Rebuilder()))
+      return Next::kNextIteration;
+  }
+  if (nm_.max < o_.tol || at_floor) {
+    const AtTolerance next = CheckAtTolerance(sys_, x_, exact_, o_, min_contacts_, nm_.max, builder_,
+                                              &structural_changes_, &res_, Rebuilder(), &separated_);
+    if (next == AtTolerance::kFailed) return Next::kStop;
+    if (next == AtTolerance::kRebuilt) return Next::kNextIteration;
+    return Next::kConverged;
+  }
+  return Next::kOn;
+}
+
+// A slow iteration first relaxes the disks that carry its residual (stall_relax_sweeps):
+// true when it did (the iteration is over).
+bool SubstepIteration::RelaxIfStalled(int it) {
+  if (o_.stall_relax_sweeps <= 0 || !Stalled(res_.history, history_from_, o_.stall_relax_ratio) ||
+      it < last_cluster_ + 4)
+    return false;
+  last_cluster_ = it;
+  if (!RelaxStalledCluster(*sys_, exact_, o_, nm_.max, x_, &ev_, ls_)) return false;
+  ++res_.stall_relaxations;
+  res_.iterations = it + 1;
+  return true;
+}
+
+SubstepIteration::Next SubstepIteration::Linearize(int it, Linearization* lin) {
+  lin->s = o_.frozen_thresholds ? fixed_thresholds_ : FrictionThresholds(ev_, mu_);
+  lin->mask = KinkMask(*sys_, x_, ev_, o_.kink_margin, 1e-2 * pressure_ / kn_, &lin->kinks);
+  if (o_.verbosity >= 3) TraceDiskContacts(*sys_, ev_, lin->mask, nm_.worst_disk);
+  lin->frozen = exact_;
+  lin->frozen.thresholds = &lin->s;
+  lin->frozen.symmetric = true;
+  lin->frozen.stick_tangent = &lin->mask;
+  // The exact tangent takes the stiff side only where rounding decides (contacts that slid
+  // into the reference sit on their limit to the last bit): elsewhere it is the derivative,
+  // and Newton converges quadratically once the sliding set is right.
+  int exact_kinks = 0;
+  lin->exact_mask = KinkMask(*sys_, x_, ev_, 1e-12, 0.0, &exact_kinks);
+  lin->tangent = exact_;
+  lin->tangent.stick_tangent = &lin->exact_mask;
+  const TangentBlocks tangent_blocks = EvaluateTangent(*sys_, x_, lin->tangent, ev_, lin->mask, ls_, &lin->eh, &jac_);
+  // The element of each contact in H: a factor of the same system with few changes is kept.
+  lin->elements = ContactElements(lin->eh, lin->mask);
+  lin->reuse = FactorReusable(ls_, *sys_, system_id_, lin->elements, it, first_krylov_, o_);
+  // H itself only when it is factored; its disks' diagonal blocks (the shift) always.
+  lin->shift = FrozenHessian(*sys_, x_, lin->frozen, ev_.residual, o_, collective_level_, ls_, &tangent_blocks,
+                             &lin->eh_frozen, lin->reuse ? nullptr : &h_, &lin->weak);
+  lin->shifted = lin->shift.disks;
+  lin->fi.status = FactorStatus::kOk;
+  if (!lin->reuse) lin->fi = FactorShiftedHessian(*sys_, system_id_, h_, lin->elements, o_, &lin->shift, ls_);
+  if (!lin->fi.ok()) {
+    res_ = FactorFailure(*sys_, lin->fi, it, std::move(res_));
+    return Next::kStop;
+  }
+  return Next::kOn;
+}
+
+// Direction: Newton on the exact residual, preconditioned by the factor; the frozen-threshold
+// direction if that is no descent direction of the potential. kNextIteration: a Newton step
+// on the merit was taken instead.
+SubstepIteration::Next SubstepIteration::ChooseDirection(int it, Linearization& lin, Direction* dir) {
+  dir->rhs = -ev_.residual;
+  const Eigen::VectorXd& rhs = dir->rhs;
+  Eigen::VectorXd& d = dir->d;
+  const Eigen::VectorXd weights = StressRowWeights(*sys_, ev_.area);
+  if (o_.variational_newton) {
+    // After a rebuild (contacts formed, rattlers rejoined at a converged iterate) the
+    // residual is the new contacts' forces, local, and the Newton step their elastic
+    // response: solved tightly, it lands near the tolerance in one step.
+    const double fixed = after_rebuild_ ? o_.rebuild_forcing : 0.0;
+    after_rebuild_ = false;
+    const KrylovSolve solve{rhs, weights, ForcingTerm(nm_.max, prev_residual_, o_.tol, fixed, &prev_eta_),
+                            o_.max_krylov_iterations, ls_};
+    bool gmres_ok = false;
+    lin.fi = NewtonDirection(*sys_, system_id_, x_, lin.frozen, lin.elements, o_, solve, lin.reuse, ls_, &lin.shift,
+                             &lin.eh_frozen, &h_, &jac_, &d, &gmres_ok, &dir->krylov);
+    if (!lin.fi.ok()) {
+      res_ = FactorFailure(*sys_, lin.fi, it, std::move(res_));
+      return Next::kStop;
+    }
+    if (it == 0) first_krylov_ = gmres_ok ? dir->krylov : o_.max_krylov_iterations;
+    if (gmres_ok && Stalled(res_.history, history_from_))
+      StiffenNewtonKinks(*sys_, x_, exact_, lin.tangent, ev_, lin.shift, solve, o_.verbosity, &lin.exact_mask, &lin.eh,
+                         &jac_, &d, &dir->krylov);
+  }
+  // The frozen-threshold direction: a descent direction of the potential (H + Λ is positive
+  // definite), and the yardstick of the Newton direction, which the non-associated tangent
+  // can make arbitrarily long (it may be singular where H is not: a disk pair whose mode only
+  // the μ-coupling drives).
+  const Eigen::VectorXd d_frozen = FrozenDirection(ls_, rhs, dir->krylov > 0);
+  if (d_frozen.size() == 0) {
+    res_.status = StepSummary::Status::kFailure;
+    res_.message = "Cholesky solve failed";
+    return Next::kStop;
+  }
+  const int nd = sys_->num_disk_dofs();
+  const double frozen_length = d_frozen.head(nd).cwiseAbs().maxCoeff();
+  // The GMRES iterate (converged or not) minimizes the linearized residual over a space
+  // that contains the frozen direction: it is used if it descends and is not too long.
+  const bool newton_ok = dir->krylov > 0 && d.allFinite() &&
+                         d.head(nd).cwiseAbs().maxCoeff() <= o_.newton_length_ratio * frozen_length;
+  dir->newton = newton_ok && ev_.residual.dot(d) < 0;
+  if (newton_ok && !dir->newton) {
+    // Not a descent direction of the potential: the Newton step on the merit, if it
+    // decreases it; otherwise the frozen direction.
+    if (const double a = NewtonOnMerit(*sys_, exact_, nm_.merit, pressure_, d, x_, &ev_, ls_); a > 0) {
+      if (o_.verbosity >= 2)
+        std::fprintf(stderr, "    it %d: residual %.3e, sliding %d, newton on the merit (%d krylov), step %.3g\n", it,
+                     nm_.max, lin.eh.n_sliding, dir->krylov, a);
+      res_.iterations = it + 1;
+      prev_residual_ = nm_.max;
+      return Next::kNextIteration;
+    }
+  }
+  if (!dir->newton && o_.verbosity >= 3 && dir->krylov > 0)
+    std::fprintf(stderr, "      newton rejected: finite %d, r.d %.3e, length ratio %.3e\n", (int)d.allFinite(),
+                 ev_.residual.dot(d), d.head(nd).cwiseAbs().maxCoeff() / frozen_length);
+  if (!dir->newton) d = d_frozen;
+  // A stalled frozen iteration (a two-cycle of frozen steps) gets consistent kinks and a
+  // line search on Π_s (LineStep): a descent step of the convex problem.
+  dir->stalled = !dir->newton && Stalled(res_.history, history_from_);
+  if (dir->stalled) {
+    StiffenFrozenKinks(*sys_, system_id_, x_, exact_, lin.frozen, lin.s, ev_, rhs, lin.elements, o_, collective_level_,
+                       ls_, &lin.mask, &lin.eh, &h_, &lin.shift, &lin.fi, &d);
+    if (!lin.fi.ok()) {
+      res_ = FactorFailure(*sys_, lin.fi, it, std::move(res_));
+      return Next::kStop;
+    }
+  }
+  dir->frozen_length = frozen_length;
+  return Next::kOn;
+}
+
+// The line search along the direction, the step, and what follows a move: the weak disks
+// relaxed, the contact search after a large move.
+SubstepIteration::Next SubstepIteration::LineStep(int it, const Linearization& lin, const Direction& dir) {
+  const Eigen::VectorXd& d = dir.d;
+  const int nd = sys_->num_disk_dofs();
+  ++res_.linear_solves;
+  const double slope0 = ev_.residual.dot(d);
+  const double max_step = o_.max_displacement / std::max(1e-300, d.head(nd).cwiseAbs().maxCoeff());
+  const LineSearchResult lsr = SearchLine(*sys_, x_, d, exact_, dir.stalled ? &lin.s : nullptr, slope0,
+                                          std::min(o_.max_step, max_step), &ev_, ls_);
+  if (o_.verbosity >= 2)
+    std::fprintf(stderr,
+                 "    it %d: residual %.3e (disk %d), sliding %d, kinks %d, shifted %d, %s (%d krylov), step %.4g (%d evals)\n",
+                 it, nm_.max, nm_.worst_disk, lin.eh.n_sliding, lin.kinks, lin.shifted,
+                 dir.newton ? "newton" : dir.stalled ? "frozen, frozen line" : "frozen", dir.krylov, lsr.step,
+                 lsr.evaluations);
+  res_.iterations = it + 1;
+  prev_residual_ = nm_.max;
+  UpdateCollectiveShift(lsr.step, lsr.step * d.head(nd).cwiseAbs().maxCoeff(), dir.frozen_length, o_, &collective_level_,
+                        &res_, ls_);
+  if (lsr.step == 0) {
+    res_.status = StepSummary::Status::kNoConvergence;
+    res_.message = "line search found no descent at residual " + FormatNumber(nm_.max);
+    return Next::kStop;
+  }
+  x_ += lsr.step * d;
+  if (!lin.weak.empty() && o_.relax_floor > 0) RelaxWeakDisks(*sys_, lin.weak, exact_, o_, x_, &ev_, ls_);
+  if (o_.contact_search_move > 0 && !o_.frozen_thresholds && structural_changes_ < kMaxStructuralChanges &&
+      LargestMoves(*sys_, x_, x_searched_).moved > o_.contact_search_move) {
+    // x_searched_ = x_: by the rebuild, or here when nothing was found.
+    if (!MovedContactSearch(sys_, x_, o_, min_contacts_, builder_, &structural_changes_, &res_, Rebuilder()))
+      x_searched_ = x_;
+  }
+  return Next::kOn;
+}
+
+}  // namespace
+
+SubstepResult SolveSubstepVariational(const State& reference, const std::vector<bool>& rattler_in, const StepLoad& load,
+                                      const QuasistaticOptions& o, VariationalSolvers& ls, const SubstepGuess& guess) {
+  return SubstepIteration(reference, rattler_in, load, o, ls, guess).Run();
 }
 
 }  // namespace granprobe::quasistatic
