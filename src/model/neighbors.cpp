@@ -102,7 +102,10 @@ struct Binning {
   // Pair (i, j), i < j, into *out if within R_i + R_j + skin (the image shift of FindPairs).
   void Test(int i, int j, const std::vector<double>& radius, double skin, std::vector<PairCandidate>* out) const {
     const Vec2 dsr = sr[j] - sr[i];
-    const Int2 kr(-static_cast<int>(std::lround(dsr[0])), -static_cast<int>(std::lround(dsr[1])));
+    // std::rint (one instruction) instead of std::lround (a call): they differ only at a
+    // distance of exactly half a reduced cell, beyond the cutoff (the cell is at least two
+    // cutoffs high), so no pair within it changes.
+    const Int2 kr(-static_cast<int>(std::rint(dsr[0])), -static_cast<int>(std::rint(dsr[1])));
     const Vec2 branch = hr * (dsr + kr.cast<double>());
     const double rc = radius[i] + radius[j] + skin;
     if (branch.squaredNorm() < rc * rc) out->push_back({i, j, u * (m[j] - m[i] + kr)});
