@@ -286,6 +286,10 @@ TEST(Campaign, BadInputExitsTwoAndWritesNothing) {
   const std::string out = dir + "/out";
   const std::vector<Case> cases{
       {st[0] + " " + dir + "/moved.h5 --sets shear -o " + out, "moved.h5: state moved is not in equilibrium"},
+      // The campaign has no --polish: its advice names what to run, or change, instead.
+      {st[0] + " " + dir + "/moved.h5 --sets shear -o " + out, "(equilibrate it first: granprobe equilibrate)"},
+      {st[0] + " --sets shear --tol 1e-15 -o " + out, "the rounding floor of its stored positions, which "
+                                                      "equilibrating again may not lower: use a --tol above its residual)"},
       {st[0] + " " + dir + "/mu05.h5 --sets shear -o " + out, "have different parameters (mu 0.3 vs 0.5)"},
       {st[0] + " --sets shear -o " + dir + "/plain.txt/out", "plain.txt"},
       {st[0] + " --sets inplane,sideways -o " + out, "unknown probe set 'sideways'"},
@@ -297,6 +301,7 @@ TEST(Campaign, BadInputExitsTwoAndWritesNothing) {
     std::printf("exit %d: %s", r.exit_code, r.err.c_str());
     EXPECT_EQ(r.exit_code, 2) << c.args;
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("--polish"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.args;
     EXPECT_FALSE(fs::exists(dir + "/plain.txt/out"));

@@ -174,14 +174,11 @@ Campaign::Campaign(const CampaignOptions& options, bool writer) : options_(optio
                                 "); pass --mixed-parameters to run them in one campaign");
     }
     check.state_id = cs.id;
+    check.polish_offered = false;  // the campaign has no --polish
     try {
       cs.start = PrepareProbeStart(st, check, /*compute_moduli=*/false);
     } catch (const InputError& e) {
-      std::string what = e.what();
-      const std::string hint = " (equilibrate it first, or pass --polish)";
-      if (const auto at = what.find(hint); at != std::string::npos)
-        what.replace(at, hint.size(), " (equilibrate it first: granprobe equilibrate)");
-      throw InputError(path + ": " + what);
+      throw InputError(path + ": " + e.what());
     }
     for (const std::string& set : options_.sets) {
       std::vector<ProbeDirection> d = MakeProbeSet(set, cs.start.stress0);

@@ -207,11 +207,16 @@ ProbeStart PrepareProbeStart(const State& state, const ProbeOptions& options, bo
     // the polish, on the solver's own unknowns, does.
     const double floor = RoundingFloor(s0);
     const bool at_floor = r0.Max() < kRoundingFloorFactor * floor;
-    Require(options.polish,
-            what + (at_floor ? Format(" (pass --polish: this is within %g K_N.eps.L = %.3g P.d, the rounding floor of its "
-                                      "stored positions, which equilibrating again may not lower)",
-                                      kRoundingFloorFactor, kRoundingFloorFactor * floor)
-                             : std::string(" (equilibrate it first, or pass --polish)")));
+    const std::string floor_note = Format("this is within %g K_N.eps.L = %.3g P.d, the rounding floor of its stored "
+                                          "positions, which equilibrating again may not lower",
+                                          kRoundingFloorFactor, kRoundingFloorFactor * floor);
+    std::string advice;
+    if (options.polish_offered)
+      advice = at_floor ? " (pass --polish: " + floor_note + ")" : " (equilibrate it first, or pass --polish)";
+    else
+      advice = at_floor ? " (" + floor_note + ": use a --tol above its residual)"
+                        : " (equilibrate it first: granprobe equilibrate)";
+    Require(options.polish, what + advice);
     // DEM relaxation (the engine's tuned drag) to `relax_tol`: the whole polish of the explicit
     // solver, the first stage of the others.
     auto relax = [&](State& st, double relax_tol, std::int64_t max_steps) {

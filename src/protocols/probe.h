@@ -42,6 +42,9 @@ struct ProbeOptions {
   // polish_substeps sub-steps, and if that fails a DEM relaxation to max(tol, 10⁻⁸), then the
   // quasistatic Polish to tol.
   bool polish = false;
+  // Whether the caller offers the polish (probe's --polish): the refusal's advice names it,
+  // or, for a caller without it (campaign), says what to run or change instead.
+  bool polish_offered = true;
   // Sub-step budget of the direct quasistatic polish (quasistatic/ipopt); 0: the DEM
   // relaxation first. ≥ 0.
   int polish_substeps = 64;
