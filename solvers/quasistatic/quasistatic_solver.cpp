@@ -47,6 +47,7 @@ void MergeSlips(std::vector<ContactSlip>& total, const std::vector<ContactSlip>&
 // contacts are matched against several others.
 class ContactNormals {
  public:
+  ContactNormals() = default;
   explicit ContactNormals(const State& s) {
     v_.reserve(s.contacts.size());
     for (const Contact& c : s.contacts)
@@ -75,7 +76,10 @@ class ContactNormals {
   std::vector<Keyed> v_;
 };
 
-void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_point t0) {
+// The step's summary from its state. The contacts opened and created are counted against
+// `against` (a path's input, FollowStressPath) or, without it, against `start`.
+void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_point t0,
+            const ContactNormals* against = nullptr) {
   StepSummary& s = r.summary;
   if (s.ok()) {
     const State& st = r.state;
@@ -84,7 +88,9 @@ void Finish(const State& start, StepResult& r, std::chrono::steady_clock::time_p
     s.residuals = ComputeResiduals(st, FindRattlers(st));
     s.n_sliding = 0;
     for (const Contact& c : st.contacts) s.n_sliding += c.fn > 0 && c.sliding;
-    const ContactNormals before(start), after(st);
+    const ContactNormals after(st);
+    const ContactNormals own = against ? ContactNormals() : ContactNormals(start);
+    const ContactNormals& before = against ? *against : own;
     s.n_opened = before.UnmatchedIn(after);
     s.n_created = after.UnmatchedIn(before);
     s.n_slid = static_cast<int>(r.slips.size());
@@ -166,13 +172,15 @@ struct QuasistaticSolver::Impl {
   // forces and moments of `start` are carried as external loads that shrink linearly to zero
   // with the load fraction, so that sub-steps follow a path from `start` (an equilibrium with
   // them at fraction 0) to the true equilibrium instead of repeating the same jump.
+  // `against`: as in Finish.
   StepResult Step(const State& start, const std::vector<bool>& rattler0, const StepControl& control,
-                  std::vector<bool>* rattler_out, bool remove_imbalance = false);
+                  std::vector<bool>* rattler_out, bool remove_imbalance = false,
+                  const ContactNormals* against = nullptr);
 };
 
 StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<bool>& rattler0,
                                          const StepControl& control, std::vector<bool>* rattler_out,
-                                         bool remove_imbalance) {
+                                         bool remove_imbalance, const ContactNormals* against) {
   const auto t0 = std::chrono::steady_clock::now();
   const QuasistaticOptions& o = options;
   control.Validate();
@@ -312,7 +320,7 @@ StepResult QuasistaticSolver::Impl::Step(const State& start, const std::vector<b
   s.factorizations = variational.factorizations - factorizations0;
   s.krylov_iterations = variational.krylov_iterations - krylov0;
   s.symbolic_analyses = variational.cholesky.analyses() - analyses0;
-  Finish(start, r, t0);
+  Finish(start, r, t0, against);
   if (s.ok() && !s.residuals.Below(o.tol)) {
     s.status = StepSummary::Status::kNoConvergence;
     s.message = StatewideCheckFailure(r, rattler_out);
@@ -411,7 +419,8 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
   for (double amp : amplitudes) {
     const Vec3 dsig = amp * base * unit;
     std::vector<bool> next_rattler;
-    StepResult seg = m.Step(cur, rattler, StressStep(m.stress0 + dsig), &next_rattler);
+    StepResult seg = m.Step(cur, rattler, StressStep(m.stress0 + dsig), &next_rattler, /*remove_imbalance=*/false,
+                            &input_normals);
     const StepSummary& s = seg.summary;
     total.iterations += s.iterations;
     total.linear_solves += s.linear_solves;
@@ -436,10 +445,7 @@ PathResult QuasistaticSolver::FollowStressPath(const Vec3& direction, double bas
     rec.amplitude = amp;
     rec.dsig = dsig;
     rec.deps = StrainVec3(seg.state.cell, m.input.cell);
-    rec.summary = s;
-    const ContactNormals reached(seg.state);
-    rec.summary.n_opened = input_normals.UnmatchedIn(reached);
-    rec.summary.n_created = reached.UnmatchedIn(input_normals);
+    rec.summary = s;  // its opened and created contacts counted against the input (Step)
     rec.summary.n_slid = static_cast<int>(slips.size());
     rec.slips = slips;
     total.residuals = s.residuals;
