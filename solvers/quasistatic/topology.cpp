@@ -292,21 +292,26 @@ void FinishConvergedSubstep(const ResidualSystem& sys, const Eigen::VectorXd& x,
   const StepLoad& load = sys.load();
   // Status changes of the reference contacts, and the slips of this sub-step.
   const auto& cs = sys.contacts();
-  std::map<Key, const Contact*> ref_contacts;
-  for (const Contact& c : ref.contacts) ref_contacts[MakeKey(c.i, c.j, c.k)] = &c;
+  // The reference contacts by key, sorted (stable: of two with the same key, the last counts).
+  std::vector<std::pair<Key, const Contact*>> ref_contacts;
+  ref_contacts.reserve(ref.contacts.size());
+  for (const Contact& c : ref.contacts) ref_contacts.emplace_back(MakeKey(c.i, c.j, c.k), &c);
+  const auto by_key = [](const std::pair<Key, const Contact*>& a, const std::pair<Key, const Contact*>& b) {
+    return a.first < b.first;
+  };
+  std::stable_sort(ref_contacts.begin(), ref_contacts.end(), by_key);
   int changes = 0;
-  std::set<Key> seen;
   for (size_t k = 0; k < cs.size(); ++k) {
     const ResidualContact& c = cs[k];
     const ContactEvaluation& ce = ev.contacts[k];
-    const Key key = MakeKey(c.i, c.j, c.k);
-    seen.insert(key);
-    const auto it = ref_contacts.find(key);
-    if (it == ref_contacts.end()) {
+    const std::pair<Key, const Contact*> probe{MakeKey(c.i, c.j, c.k), nullptr};
+    const auto hi = std::upper_bound(ref_contacts.begin(), ref_contacts.end(), probe, by_key);
+    if (hi == ref_contacts.begin() || (hi - 1)->first != probe.first) {
       changes += ce.active;
     } else {
-      const bool was_active = it->second->fn > 0;
-      if (was_active != ce.active || (ce.active && it->second->sliding != ce.sliding)) ++changes;
+      const Contact* ref_contact = (hi - 1)->second;
+      const bool was_active = ref_contact->fn > 0;
+      if (was_active != ce.active || (ce.active && ref_contact->sliding != ce.sliding)) ++changes;
     }
     if (ce.active && ce.sliding) {
       const Vec2 b = sys.Branch(x, c);
