@@ -178,6 +178,35 @@ TEST(QuasistaticPacking, RefiningSubstepsDoesNotChangeTheResult) {
   EXPECT_LT((a.strain - b.strain).norm(), 1e-3 * a.strain.norm());
 }
 
+// GMRES preconditioned by the single-precision copy of the factor (the default above 2 M
+// nonzeros of L; here forced on this small packing) reaches the same equilibria: a path with
+// sliding contacts agrees with the double-precision one to the solver's tolerance, its
+// Newton iterations within a few.
+TEST(QuasistaticPacking, SinglePrecisionPreconditionerGivesTheSamePath) {
+  const State& st = testing::QsPacking();
+  QuasistaticOptions exact = Options(), single = Options();
+  exact.single_precision_factor_nonzeros = 1e300;
+  single.single_precision_factor_nonzeros = 0;
+  const Vec3 dir(-1.0, 1.0, 0.0);
+  const PathResult a = FollowStressPath(st, dir, 5e-3, {1, 2, 3, 4}, exact);
+  const PathResult b = FollowStressPath(st, dir, 5e-3, {1, 2, 3, 4}, single);
+  std::printf("double: %s\nsingle: %s\n", a.summary.BriefReport().c_str(), b.summary.BriefReport().c_str());
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a.records.size(), b.records.size());
+  double largest = 0;
+  for (size_t k = 0; k < a.records.size(); ++k) {
+    const double diff = (a.records[k].deps - b.records[k].deps).norm() / a.records[k].deps.norm();
+    largest = std::max(largest, diff);
+    std::printf("  k = %zu: |deps_single - deps_double| / |deps| = %.3e, n_sliding %d / %d\n", k + 1, diff,
+                a.records[k].summary.n_sliding, b.records[k].summary.n_sliding);
+    EXPECT_LT(diff, 1e-6);
+  }
+  EXPECT_GT(largest, 0.0);  // the copy was used: the iterates differ in their last bits
+  EXPECT_GT(a.records.back().summary.n_sliding, 0);
+  EXPECT_GT(b.summary.krylov_iterations, 0);
+  EXPECT_NEAR(b.summary.iterations, a.summary.iterations, 0.2 * a.summary.iterations + 2);
+}
+
 // Unloading part of the network (σ11 decreased): weak contacts open within the first
 // amplitudes; the solver converges through it and reports the counts.
 TEST(QuasistaticPacking, ContactsOpenDuringAnUnloadingProbe) {

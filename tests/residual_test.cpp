@@ -595,6 +595,45 @@ TEST(SparseSolver, GmresFirstDirectionIsThePreconditionedRightHandSide) {
   EXPECT_EQ(ws.first_direction, 0.0);
 }
 
+// The preconditioner's solve with the single-precision copy of the factor: within the
+// rounding of single precision of the exact solve, on a 2D grid (supernodes of several sizes,
+// with rows below their diagonal blocks), and refreshed when the matrix is factored again.
+TEST(SparseSolver, SinglePrecisionPreconditionerIsTheSolveToItsRounding) {
+  auto grid = [](int m, double shift, double stretch) {
+    std::vector<Eigen::Triplet<double>> t;
+    const int n = m * m;
+    for (int k = 0; k < n; ++k) {
+      const int r = k / m, c = k % m;
+      t.emplace_back(k, k, 4.0 + shift + stretch * r / m);
+      if (c + 1 < m) t.emplace_back(k, k + 1, -1.0), t.emplace_back(k + 1, k, -1.0);
+      if (r + 1 < m) t.emplace_back(k, k + m, -1.0), t.emplace_back(k + m, k, -1.0);
+    }
+    SparseMatrix a(n, n);
+    a.setFromTriplets(t.begin(), t.end());
+    a.makeCompressed();
+    return a;
+  };
+  CholeskySolver chol;
+  Eigen::VectorXd x;
+  EXPECT_FALSE(chol.PreconditionVector(Eigen::VectorXd::Ones(4), &x));  // nothing factored
+  const Eigen::VectorXd b = Eigen::VectorXd::Random(900);
+  for (double stretch : {0.0, 3.0}) {
+    const SparseMatrix a = grid(30, 0.01, stretch);
+    ASSERT_TRUE(chol.Factorize(a).ok());
+    ASSERT_TRUE(chol.supernodal());
+    Eigen::VectorXd exact, approx;
+    ASSERT_TRUE(chol.SolveVector(b, &exact));
+    ASSERT_TRUE(chol.PreconditionVector(b, &approx));
+    const double diff = (approx - exact).norm() / exact.norm();
+    const double residual = (a * approx - b).norm() / b.norm();
+    std::printf("  stretch %g: |M^-1 b - A^-1 b| / |A^-1 b| = %.3e, |A M^-1 b - b| / |b| = %.3e\n", stretch, diff,
+                residual);
+    EXPECT_LT(diff, 1e-5);
+    EXPECT_LT(residual, 1e-5);
+  }
+  EXPECT_FALSE(chol.PreconditionVector(Eigen::VectorXd::Ones(899), &x));  // another size
+}
+
 TEST(SparseSolver, CholeskyDetectsIndefiniteAndInertiaCountsPivots) {
   SparseMatrix a = Laplacian1d(30, 0.5);
   a.coeffRef(7, 7) = -4.0;  // one negative eigenvalue region

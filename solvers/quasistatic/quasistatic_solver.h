@@ -73,6 +73,13 @@ struct QuasistaticOptions {
   bool predictor = true;
   // GMRES iterations of one Newton system, preconditioned by the kept factor (in [1, 500]).
   int max_krylov_iterations = 30;
+  // GMRES is preconditioned with a single-precision copy of the factor
+  // (CholeskySolver::PreconditionVector) when nnz(L) exceeds this, with the factor itself
+  // below (≥ 0; 0: always). The copy halves the bytes each preconditioner solve moves: 1.9×
+  // faster on a 22 400-disk Hessian (nnz(L) 4.6 M), where L no longer fits in the cache, and
+  // no measurable gain on a 5 600-disk one (0.93 M), whose tables stay bit-identical below the
+  // default (docs/performance.md, fifteenth session).
+  double single_precision_factor_nonzeros = 2e6;
   bool geometric = true;         // geometric (prestress) terms in the tangent (exact Newton)
   // Rattlers (out of the system) rejoin it when they are wedged or stuck between
   // non-rattlers at a converged iterate (docs/quasistatic.md, "Rattlers"); false: never. No

@@ -56,6 +56,8 @@ void QuasistaticOptions::Validate() const {
   Require(easy_iterations >= 1, Field("easy_iterations", easy_iterations, "must be >= 1"));
   Require(max_krylov_iterations >= 1 && max_krylov_iterations <= 500,
           Field("max_krylov_iterations", max_krylov_iterations, "must be in [1, 500]"));
+  Require(std::isfinite(single_precision_factor_nonzeros) && single_precision_factor_nonzeros >= 0,
+          Field("single_precision_factor_nonzeros", single_precision_factor_nonzeros, "must be >= 0"));
   Require(refactor_krylov_iterations >= 1 && refactor_krylov_iterations <= max_krylov_iterations,
           Field("refactor_krylov_iterations", refactor_krylov_iterations, "must be in [1, max_krylov_iterations]"));
   Require(std::isfinite(early_contact_check) && (early_contact_check == 0 || early_contact_check >= 1),

@@ -127,6 +127,74 @@ const char* ToString(FactorStatus status) {
 
 // ---------------------------------------------------------------- CHOLMOD supernodal LLᵀ
 
+namespace {
+
+// y ← (L·Lᵀ)⁻¹ y for a supernodal factor, its blocks' values in `lx` (the layout of f.x, here
+// in single precision) and the reciprocals of its diagonal in `inv_diag`; work: f.maxesize
+// entries. Supernode s holds the columns super[s] … super[s+1]−1 of L at the rows
+// s[pi[s]] … s[pi[s+1]−1] (its own columns first), column by column from px[s], the diagonal
+// block lower triangular. The rows below the diagonal block are gathered into `work` once per
+// supernode, and four columns are applied per pass over them.
+void SupernodalSolve(const cholmod_factor& f, const float* lx, const double* inv_diag, double* y,
+                     std::vector<double>& work) {
+  const int* super = static_cast<const int*>(f.super);
+  const int* pi = static_cast<const int*>(f.pi);
+  const int* px = static_cast<const int*>(f.px);
+  const int* rows_all = static_cast<const int*>(f.s);
+  const int nsuper = static_cast<int>(f.nsuper);
+  if (work.size() < f.maxesize) work.resize(f.maxesize);
+  double* t = work.data();
+  for (int sn = 0; sn < nsuper; ++sn) {  // L·z = y
+    const int k1 = super[sn], nc = super[sn + 1] - k1, nr = pi[sn + 1] - pi[sn], ne = nr - nc;
+    const int* rows = rows_all + pi[sn] + nc;
+    const float* blk = lx + px[sn];
+    double* z = y + k1;
+    for (int j = 0; j < nc; ++j) {
+      const float* col = blk + static_cast<std::ptrdiff_t>(j) * nr;
+      const double zj = (z[j] *= inv_diag[k1 + j]);
+      for (int i = j + 1; i < nc; ++i) z[i] -= col[i] * zj;
+    }
+    std::fill(t, t + ne, 0.0);
+    int j = 0;
+    for (; j + 3 < nc; j += 4) {
+      const float* c0 = blk + static_cast<std::ptrdiff_t>(j) * nr + nc;
+      const float *c1 = c0 + nr, *c2 = c1 + nr, *c3 = c2 + nr;
+      const double z0 = z[j], z1 = z[j + 1], z2 = z[j + 2], z3 = z[j + 3];
+      for (int i = 0; i < ne; ++i) t[i] += (c0[i] * z0 + c1[i] * z1) + (c2[i] * z2 + c3[i] * z3);
+    }
+    for (; j < nc; ++j) {
+      const float* c0 = blk + static_cast<std::ptrdiff_t>(j) * nr + nc;
+      const double z0 = z[j];
+      for (int i = 0; i < ne; ++i) t[i] += c0[i] * z0;
+    }
+    for (int i = 0; i < ne; ++i) y[rows[i]] -= t[i];
+  }
+  for (int sn = nsuper - 1; sn >= 0; --sn) {  // Lᵀ·x = z
+    const int k1 = super[sn], nc = super[sn + 1] - k1, nr = pi[sn + 1] - pi[sn], ne = nr - nc;
+    const int* rows = rows_all + pi[sn] + nc;
+    const float* blk = lx + px[sn];
+    double* z = y + k1;
+    for (int i = 0; i < ne; ++i) t[i] = y[rows[i]];
+    for (int j = 0; j < nc; ++j) {
+      const float* col = blk + static_cast<std::ptrdiff_t>(j) * nr + nc;
+      double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+      int i = 0;
+      for (; i + 3 < ne; i += 4)
+        s0 += col[i] * t[i], s1 += col[i + 1] * t[i + 1], s2 += col[i + 2] * t[i + 2], s3 += col[i + 3] * t[i + 3];
+      for (; i < ne; ++i) s0 += col[i] * t[i];
+      z[j] -= (s0 + s1) + (s2 + s3);
+    }
+    for (int j = nc - 1; j >= 0; --j) {
+      const float* col = blk + static_cast<std::ptrdiff_t>(j) * nr;
+      double sum = z[j];
+      for (int i = j + 1; i < nc; ++i) sum -= col[i] * z[i];
+      z[j] = sum * inv_diag[k1 + j];
+    }
+  }
+}
+
+}  // namespace
+
 struct CholeskySolver::Impl {
   cholmod_common common;
   cholmod_factor* factor = nullptr;
@@ -137,6 +205,11 @@ struct CholeskySolver::Impl {
   cholmod_dense* x = nullptr;
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
+  // PreconditionVector: the factor's values in single precision and the reciprocals of its
+  // diagonal, for the factorization numbered `single_of` (`factorizations` counts them).
+  std::vector<float> single;
+  std::vector<double> inv_diag, permuted, work;
+  long factorizations = 0, single_of = -1;
   explicit Impl(Ordering ordering) {
     cholmod_start(&common);
     if (ordering != Ordering::kDefault) {
@@ -216,6 +289,7 @@ FactorInfo CholeskySolver::Factorize(const SparseMatrix& a) {
     return info;
   }
   m.valid = true;
+  ++m.factorizations;
   info.status = FactorStatus::kOk;
   info.message = "ok";
   return info;
@@ -242,6 +316,37 @@ bool CholeskySolver::SolveVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) c
   if (!cholmod_solve2(CHOLMOD_A, m.factor, &rhs, nullptr, &m.x, nullptr, &m.y, &m.e, &m.common) || !m.x) return false;
   x->resize(b.size());
   std::copy_n(static_cast<const double*>(m.x->x), b.size(), x->data());
+  return true;
+}
+
+bool CholeskySolver::PreconditionVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
+  const Impl& mc = *impl_;
+  if (!mc.valid || b.size() != static_cast<Eigen::Index>(mc.factor->n)) return false;
+  Impl& m = const_cast<Impl&>(mc);
+  const cholmod_factor& f = *m.factor;
+  if (!f.is_super || !f.is_ll || f.xtype != CHOLMOD_REAL) return SolveVector(b, x);
+  const Eigen::Index n = b.size();
+  if (m.single_of != m.factorizations) {
+    const double* lx = static_cast<const double*>(f.x);
+    m.single.assign(lx, lx + f.xsize);
+    m.inv_diag.resize(n);
+    const int* super = static_cast<const int*>(f.super);
+    const int* pi = static_cast<const int*>(f.pi);
+    const int* px = static_cast<const int*>(f.px);
+    for (size_t sn = 0; sn < f.nsuper; ++sn) {
+      const int k1 = super[sn], nr = pi[sn + 1] - pi[sn];
+      for (int j = 0; j < super[sn + 1] - k1; ++j)
+        m.inv_diag[k1 + j] = 1.0 / lx[px[sn] + static_cast<std::ptrdiff_t>(j) * nr + j];
+    }
+    m.single_of = m.factorizations;
+  }
+  // L·Lᵀ = P·A·Pᵀ, (P·b)_k = b[Perm[k]].
+  const int* perm = static_cast<const int*>(f.Perm);
+  m.permuted.resize(n);
+  for (Eigen::Index k = 0; k < n; ++k) m.permuted[k] = b[perm[k]];
+  SupernodalSolve(f, m.single.data(), m.inv_diag.data(), m.permuted.data(), m.work);
+  x->resize(n);
+  for (Eigen::Index k = 0; k < n; ++k) (*x)[perm[k]] = m.permuted[k];
   return true;
 }
 

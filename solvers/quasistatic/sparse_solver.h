@@ -63,6 +63,12 @@ class CholeskySolver {
   // The same for one right-hand side, with CHOLMOD's solution and workspace kept between
   // calls (no allocation: the preconditioner of a Krylov iteration).
   bool SolveVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) const;
+  // The same with a single-precision copy of the factor (made at the first call after each
+  // factorization; the arithmetic in double): the exact solve of a matrix within about 10⁻⁷
+  // of A in relative terms, symmetric positive definite as A. A preconditioner: it moves half
+  // the bytes of L per solve (1.9× faster than SolveVector on a 22 400-disk Hessian, 7 % on a
+  // 5 600-disk one; docs/performance.md).
+  bool PreconditionVector(const Eigen::VectorXd& b, Eigen::VectorXd* x) const;
 
   int analyses() const { return analyses_; }  // number of symbolic analyses so far
   std::size_t factor_nonzeros() const;       // nnz(L) of the current factor

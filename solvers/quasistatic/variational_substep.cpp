@@ -663,16 +663,20 @@ double ForcingTerm(double residual, double prev_residual, double tol, double fix
   return eta;
 }
 
-// One Newton system J·d = −r of an iteration: right-preconditioned GMRES by the kept factor,
-// the stress rows weighted by 1/A, to the forcing term; iterations counted and timed.
+// One Newton system J·d = −r of an iteration: right-preconditioned GMRES by the kept factor
+// (its single-precision copy when `single_precision`), the stress rows weighted by 1/A, to the
+// forcing term; iterations counted and timed.
 struct KrylovSolve {
   const Eigen::VectorXd& rhs;
   const Eigen::VectorXd& weights;
   double eta;
   int max_iterations;
   VariationalSolvers& ls;
+  bool single_precision = false;
   int operator()(const SparseMatrix& j, Eigen::VectorXd* d, bool* ok) const {
-    auto precond = [this](const Eigen::VectorXd& v, Eigen::VectorXd* z) { return ls.cholesky.SolveVector(v, z); };
+    auto precond = [this](const Eigen::VectorXd& v, Eigen::VectorXd* z) {
+      return single_precision ? ls.cholesky.PreconditionVector(v, z) : ls.cholesky.SolveVector(v, z);
+    };
     CpuTimer timer(&ls.cpu_krylov);
     const int n = Gmres(j, rhs, weights, precond, eta, max_iterations, d, ok, &ls.gmres);
     ls.krylov_iterations += n;
@@ -1130,8 +1134,9 @@ SubstepIteration::Next SubstepIteration::ChooseDirection(int it, Linearization& 
     // response: solved tightly, it lands near the tolerance in one step.
     const double fixed = after_rebuild_ ? o_.rebuild_forcing : 0.0;
     after_rebuild_ = false;
+    const bool single = static_cast<double>(ls_.cholesky.factor_nonzeros()) > o_.single_precision_factor_nonzeros;
     const KrylovSolve solve{rhs, weights, ForcingTerm(nm_.max, prev_residual_, o_.tol, fixed, &prev_eta_),
-                            o_.max_krylov_iterations, ls_};
+                            o_.max_krylov_iterations, ls_, single};
     bool gmres_ok = false;
     lin.fi = NewtonDirection(*sys_, system_id_, x_, lin.frozen, lin.elements, o_, solve, lin.reuse, ls_, &lin.shift,
                              &lin.eh_frozen, &h_, &jac_, &d, &gmres_ok, &dir->krylov);
