@@ -133,17 +133,16 @@ namespace {
 // in single precision) and the reciprocals of its diagonal in `inv_diag`; work: f.maxesize
 // entries. Supernode s holds the columns super[s] … super[s+1]−1 of L at the rows
 // s[pi[s]] … s[pi[s+1]−1] (its own columns first), column by column from px[s], the diagonal
-// block lower triangular. The rows below the diagonal block are gathered into `work` once per
-// supernode, and four columns are applied per pass over them.
-void SupernodalSolve(const cholmod_factor& f, const float* lx, const double* inv_diag, double* y,
-                     std::vector<double>& work) {
+// block lower triangular. The rows below the diagonal block are gathered into `work` (as many
+// entries as the most rows below a diagonal block) once per supernode, and four columns are
+// applied per pass over them.
+void SupernodalSolve(const cholmod_factor& f, const float* lx, const double* inv_diag, double* y, double* work) {
   const int* super = static_cast<const int*>(f.super);
   const int* pi = static_cast<const int*>(f.pi);
   const int* px = static_cast<const int*>(f.px);
   const int* rows_all = static_cast<const int*>(f.s);
   const int nsuper = static_cast<int>(f.nsuper);
-  if (work.size() < f.maxesize) work.resize(f.maxesize);
-  double* t = work.data();
+  double* t = work;
   for (int sn = 0; sn < nsuper; ++sn) {  // L·z = y
     const int k1 = super[sn], nc = super[sn + 1] - k1, nr = pi[sn + 1] - pi[sn], ne = nr - nc;
     const int* rows = rows_all + pi[sn] + nc;
@@ -333,18 +332,20 @@ bool CholeskySolver::PreconditionVector(const Eigen::VectorXd& b, Eigen::VectorX
     const int* super = static_cast<const int*>(f.super);
     const int* pi = static_cast<const int*>(f.pi);
     const int* px = static_cast<const int*>(f.px);
+    int below = 0;
     for (size_t sn = 0; sn < f.nsuper; ++sn) {
-      const int k1 = super[sn], nr = pi[sn + 1] - pi[sn];
-      for (int j = 0; j < super[sn + 1] - k1; ++j)
-        m.inv_diag[k1 + j] = 1.0 / lx[px[sn] + static_cast<std::ptrdiff_t>(j) * nr + j];
+      const int k1 = super[sn], nc = super[sn + 1] - k1, nr = pi[sn + 1] - pi[sn];
+      below = std::max(below, nr - nc);
+      for (int j = 0; j < nc; ++j) m.inv_diag[k1 + j] = 1.0 / lx[px[sn] + static_cast<std::ptrdiff_t>(j) * nr + j];
     }
+    m.work.resize(below);
     m.single_of = m.factorizations;
   }
   // L·Lᵀ = P·A·Pᵀ, (P·b)_k = b[Perm[k]].
   const int* perm = static_cast<const int*>(f.Perm);
   m.permuted.resize(n);
   for (Eigen::Index k = 0; k < n; ++k) m.permuted[k] = b[perm[k]];
-  SupernodalSolve(f, m.single.data(), m.inv_diag.data(), m.permuted.data(), m.work);
+  SupernodalSolve(f, m.single.data(), m.inv_diag.data(), m.permuted.data(), m.work.data());
   x->resize(n);
   for (Eigen::Index k = 0; k < n; ++k) (*x)[perm[k]] = m.permuted[k];
   return true;
