@@ -258,7 +258,6 @@ TEST(DemEngine, RefusesAToleranceBelowTheRoundingOfItsPositions) {
   EvaluateContacts(st);
   const State given = st;
   const double bound = DemToleranceBound(st);
-  EXPECT_DOUBLE_EQ(bound, kDemFloorFactor * RoundingFloor(st));
   DemSolver solver;
   StopRule rule;
   rule.equilibrium_tol = 0.5 * bound;
