@@ -244,6 +244,45 @@ TEST(StateFile, NonFiniteValuesAreRejected) {
   }
 }
 
+// State::Validate names the disk or contact at fault; its messages are composed only when a
+// check fails (RequireElse), since it runs on every sub-step's system.
+TEST(StateFile, ValidateNamesTheElementAtFault) {
+  int composed = 0;
+  RequireElse(true, [&] { ++composed; return std::string("never"); });
+  EXPECT_EQ(composed, 0);
+  try {
+    RequireElse(false, [&] { ++composed; return std::string("composed"); });
+    ADD_FAILURE() << "RequireElse(false, ...) did not throw";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "composed");
+  }
+  EXPECT_EQ(composed, 1);
+  auto message = [](const State& st) {
+    try {
+      st.Validate();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("valid");
+  };
+  EXPECT_EQ(message(RichState()), "valid");
+  State st = RichState();
+  st.s[7][1] = std::nan("");
+  EXPECT_EQ(message(st), "position of disk 7 is not finite");
+  st = RichState();
+  st.radius[2] = -1;
+  EXPECT_EQ(message(st), "radius of disk 2 must be finite and > 0");
+  st = RichState();
+  st.contacts[3].ft = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(message(st), "history or force of contact 3 is not finite");
+  st = RichState();
+  st.contacts[1].j = st.contacts[1].i;
+  EXPECT_EQ(message(st), "disk index of contact 1 out of range");
+  st = RichState();
+  st.extra["dem_force"][1] = std::nan("");
+  EXPECT_EQ(message(st), "extra data 'dem_force' is not finite at element 1");
+}
+
 // Edits a written file with the HDF5 C API to produce a specific corruption.
 void Edit(const std::string& path, const std::function<void(hid_t)>& edit) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);

@@ -51,8 +51,9 @@ double DetDeformation(const Vec3& e, Vec3* grad) {
 
 void StepLoad::Validate() const {
   for (int a = 0; a < 3; ++a) {
-    Require(std::isfinite(stress_target[a]), "StepLoad::stress_target[" + std::to_string(a) + "] is not finite");
-    Require(std::isfinite(strain[a]), "StepLoad::strain[" + std::to_string(a) + "] is not finite");
+    RequireElse(std::isfinite(stress_target[a]),
+                [a] { return "StepLoad::stress_target[" + std::to_string(a) + "] is not finite"; });
+    RequireElse(std::isfinite(strain[a]), [a] { return "StepLoad::strain[" + std::to_string(a) + "] is not finite"; });
   }
 }
 

@@ -81,8 +81,9 @@ DiskTable ReadDiskCsv(const std::string& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (Skippable(line)) continue;
     const std::vector<std::string> fields = SplitComma(line);
-    Require(fields.size() == header.size(), where() + "expected " + std::to_string(header.size()) +
-                                                " columns, got " + std::to_string(fields.size()));
+    RequireElse(fields.size() == header.size(), [&] {
+      return where() + "expected " + std::to_string(header.size()) + " columns, got " + std::to_string(fields.size());
+    });
     auto number = [&](int c) {
       const std::string& f = fields[c];
       double x = 0;
@@ -90,13 +91,13 @@ DiskTable ReadDiskCsv(const std::string& path) {
       const char* begin =
           f.data() + (f.size() > 1 && f[0] == '+' && f[1] != '-' ? 1 : 0);  // from_chars has no '+'
       const auto [ptr, ec] = std::from_chars(begin, end, x);
-      Require(!f.empty() && ec == std::errc() && ptr == end,
-              where() + "column '" + header[c] + "': cannot parse '" + f + "' as a number");
-      Require(std::isfinite(x), where() + "column '" + header[c] + "': '" + f + "' is not finite");
+      RequireElse(!f.empty() && ec == std::errc() && ptr == end,
+                  [&] { return where() + "column '" + header[c] + "': cannot parse '" + f + "' as a number"; });
+      RequireElse(std::isfinite(x), [&] { return where() + "column '" + header[c] + "': '" + f + "' is not finite"; });
       return x;
     };
     const double x = number(ix), y = number(iy), r = number(ir);
-    Require(r > 0, where() + "radius r = " + fields[ir] + " must be > 0");
+    RequireElse(r > 0, [&] { return where() + "radius r = " + fields[ir] + " must be > 0"; });
     table.position.emplace_back(x, y);
     table.radius.push_back(r);
   }

@@ -31,26 +31,27 @@ void State::Validate() const {
   Require(n > 0, "state has no disks");
   Require(s.size() == n && theta.size() == n && v.size() == n && omega.size() == n,
           "state per-disk arrays have different lengths");
+  // Messages composed on failure only: this runs on every state read and every sub-step's system.
   for (size_t i = 0; i < n; ++i) {
-    const std::string at = " of disk " + std::to_string(i);
-    Require(std::isfinite(radius[i]) && radius[i] > 0, "radius" + at + " must be finite and > 0");
-    Require(s[i].allFinite(), "position" + at + " is not finite");
-    Require(std::isfinite(theta[i]) && v[i].allFinite() && std::isfinite(omega[i]),
-            "rotation or velocity" + at + " is not finite");
+    const auto at = [i] { return " of disk " + std::to_string(i); };
+    RequireElse(std::isfinite(radius[i]) && radius[i] > 0, [&] { return "radius" + at() + " must be finite and > 0"; });
+    RequireElse(s[i].allFinite(), [&] { return "position" + at() + " is not finite"; });
+    RequireElse(std::isfinite(theta[i]) && v[i].allFinite() && std::isfinite(omega[i]),
+                [&] { return "rotation or velocity" + at() + " is not finite"; });
   }
   for (size_t c = 0; c < contacts.size(); ++c) {
     const Contact& ct = contacts[c];
-    const std::string at = " of contact " + std::to_string(c);
-    Require(ct.i >= 0 && ct.j >= 0 && ct.i < static_cast<int>(n) && ct.j < static_cast<int>(n) &&
-                ct.i != ct.j,
-            "disk index" + at + " out of range");
-    Require(std::isfinite(ct.delta) && std::isfinite(ct.fn) && std::isfinite(ct.ft),
-            "history or force" + at + " is not finite");
+    const auto at = [c] { return " of contact " + std::to_string(c); };
+    RequireElse(ct.i >= 0 && ct.j >= 0 && ct.i < static_cast<int>(n) && ct.j < static_cast<int>(n) && ct.i != ct.j,
+                [&] { return "disk index" + at() + " out of range"; });
+    RequireElse(std::isfinite(ct.delta) && std::isfinite(ct.fn) && std::isfinite(ct.ft),
+                [&] { return "history or force" + at() + " is not finite"; });
   }
   Require(cell_rate.allFinite(), "cell rate is not finite");
   for (const auto& [name, values] : extra)
     for (size_t e = 0; e < values.size(); ++e)
-      Require(std::isfinite(values[e]), "extra data '" + name + "' is not finite at element " + std::to_string(e));
+      RequireElse(std::isfinite(values[e]),
+                  [&] { return "extra data '" + name + "' is not finite at element " + std::to_string(e); });
   for (double x : control.value) Require(std::isfinite(x), "control value is not finite");
 }
 
