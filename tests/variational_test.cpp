@@ -527,6 +527,54 @@ TEST(MovedContactSearch, ARattlerThatADiskRunsIntoRejoins) {
 // disk moves 0.02 d there), with the same contacts created, to 10⁻⁴ of |δε⃗| (measured
 // 5·10⁻⁵: the formed contact's tangential spring counts from the iterate where it is
 // found, a few iterations earlier than at the tolerance).
+// The contact checks' pairs kept between searches (PairCandidates) are FindPairs' pairs, with
+// the same image shifts in the same order, while disks move, one crosses the periodic boundary
+// and the cell shears; a move beyond the margin searches again.
+TEST(PairCandidates, KeptPairsAreTheSearchsPairsAsDisksMoveAndTheCellShears) {
+  Parameters p;
+  const State gas = testing::RandomGas(300, 0.5, 11, p);
+  const std::vector<double>& radius = gas.radius;
+  const double rmin = *std::min_element(radius.begin(), radius.end());
+  const double skin = 0.5 * rmin;
+  std::vector<Vec2> s = gas.s;  // unwrapped reduced positions
+  s[0] = Vec2(1 - 1e-4, 0.5);   // disk 0 crosses x = 1 below
+  Mat2 h = gas.cell.h();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  quasistatic::PairCandidates kept;
+  auto compare = [&](int step) {
+    const Cell cell(h);
+    std::vector<Vec2> wrapped(s.size());
+    for (size_t i = 0; i < s.size(); ++i) wrapped[i] = s[i] - Vec2(std::floor(s[i][0]), std::floor(s[i][1]));
+    const std::vector<PairCandidate> searched = FindPairs(cell, wrapped, radius, skin);
+    const std::vector<PairCandidate>& pairs = kept.Within(cell, wrapped, radius, skin);
+    ASSERT_GT(searched.size(), 100u);
+    ASSERT_EQ(pairs.size(), searched.size()) << "step " << step;
+    for (size_t q = 0; q < pairs.size(); ++q) {
+      ASSERT_EQ(pairs[q].i, searched[q].i) << "step " << step << ", pair " << q;
+      ASSERT_EQ(pairs[q].j, searched[q].j) << "step " << step << ", pair " << q;
+      ASSERT_EQ(pairs[q].k, searched[q].k) << "step " << step << ", pair " << q;
+    }
+  };
+  const int steps = 40;
+  int crossed_at = -1;
+  for (int step = 0; step < steps; ++step) {
+    compare(step);
+    const Cell cell(h);
+    for (size_t i = 0; i < s.size(); ++i) s[i] += cell.ToReduced(0.001 * rmin * Vec2(g(rng), g(rng)));
+    s[0] += cell.ToReduced(Vec2(0.002 * rmin, 0));
+    if (crossed_at < 0 && s[0][0] >= 1) crossed_at = step;
+    h(0, 1) += 1e-4 * h(1, 1);  // simple shear
+  }
+  compare(steps);
+  EXPECT_GE(crossed_at, 0);  // disk 0's wrapped position jumped by a period meanwhile
+  EXPECT_LE(kept.searches(), 3);  // the moves stayed within the margin most of the time
+  const int searches = kept.searches();
+  s[7] += Cell(h).ToReduced(Vec2(0.3 * rmin, 0));  // beyond the margin (0.1 of the smallest radius)
+  compare(steps + 1);
+  EXPECT_EQ(kept.searches(), searches + 1);
+}
+
 TEST(MovedContactSearch, SearchesAtEveryIterateGiveTheSameEquilibrium) {
   ASSERT_GT(QuasistaticOptions{}.contact_search_move, 0);
   QuasistaticOptions o;

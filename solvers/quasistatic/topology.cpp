@@ -57,7 +57,9 @@ bool CanSeparate(const std::vector<Vec2>& b, const std::vector<double>& reach) {
   return false;
 }
 
-Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x, double deep_overlap) {
+// `candidates`: the pairs kept between searches (PairCandidates), or none (a search).
+Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x, double deep_overlap,
+                      PairCandidates* candidates) {
   Cell cell;
   const std::vector<Vec2> s = CurrentReduced(sys, x, &cell);
   std::vector<Vec2> wrapped(s.size());
@@ -74,7 +76,9 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x, doubl
   const double skin = RattlerSkin(radius);
   std::map<int, std::vector<std::pair<Vec2, double>>> near;  // rattler → (branch, reach)
   std::set<int> touching, deep;
-  for (PairCandidate p : FindPairs(cell, wrapped, radius, skin)) {
+  std::vector<PairCandidate> searched;
+  if (!candidates) searched = FindPairs(cell, wrapped, radius, skin);
+  for (PairCandidate p : candidates ? candidates->Within(cell, wrapped, radius, skin) : searched) {
     const Vec2 b = cell.h() * (wrapped[p.j] - wrapped[p.i] + p.k.cast<double>());
     const double reach = radius[p.i] + radius[p.j];
     p.k = p.k - w[p.j] + w[p.i];
@@ -97,6 +101,54 @@ Overlaps FindOverlaps(const ResidualSystem& sys, const Eigen::VectorXd& x, doubl
 
 
 }  // namespace
+
+// The margin of PairCandidates, in units of the smallest radius: a sub-step moves disks by
+// far less (10⁻³ d at κ = 10⁴), and the pairs within it cost a few per cent more to test.
+constexpr double kCandidateMargin = 0.1;
+
+bool PairCandidates::StillValid(const Cell& cell, const std::vector<Vec2>& wrapped, const std::vector<double>& radius,
+                                double skin) {
+  if (searches_ == 0 || skin != skin_ || wrapped.size() != wrapped_.size() || radius != radius_) return false;
+  double m2 = 0;
+  for (size_t i = 0; i < wrapped.size(); ++i) {
+    const Vec2 ds = wrapped[i] - wrapped_[i];
+    const Vec2 jump = ds.array().round().matrix();
+    jump_[i] = jump.cast<int>();
+    m2 = std::max(m2, (cell.h() * (ds - jump)).squaredNorm());
+  }
+  const double g = (h_ * cell.h_inverse() - Mat2::Identity()).norm();
+  const double c = 2 * *std::max_element(radius.begin(), radius.end()) + skin;
+  return g * c + 2 * std::sqrt(m2) * (1 + g) < margin_;
+}
+
+const std::vector<PairCandidate>& PairCandidates::Within(const Cell& cell, const std::vector<Vec2>& wrapped,
+                                                         const std::vector<double>& radius, double skin) {
+  const double margin = kCandidateMargin * *std::min_element(radius.begin(), radius.end());
+  const double c = 2 * *std::max_element(radius.begin(), radius.end()) + skin;
+  if (!(MinFaceSpacing(cell) > 2 * (c + margin))) {  // too small a cell to keep pairs: a search
+    searches_ = 0;
+    pairs_ = FindPairs(cell, wrapped, radius, skin);
+    return pairs_;
+  }
+  if (!StillValid(cell, wrapped, radius, skin)) {
+    candidates_ = FindPairs(cell, wrapped, radius, skin + margin);
+    wrapped_ = wrapped;
+    jump_.assign(wrapped.size(), Int2::Zero());
+    radius_ = radius;
+    h_ = cell.h();
+    skin_ = skin;
+    margin_ = margin;
+    ++searches_;
+  }
+  pairs_.clear();
+  for (const PairCandidate& p : candidates_) {
+    const Int2 k = p.k - jump_[p.j] + jump_[p.i];
+    const Vec2 b = cell.h() * (wrapped[p.j] - wrapped[p.i] + k.cast<double>());
+    const double rc = radius[p.i] + radius[p.j] + skin;
+    if (b.squaredNorm() < rc * rc) pairs_.push_back({p.i, p.j, k});
+  }
+  return pairs_;
+}
 
 // x of `from` transferred to the layout of `to` (same reference; new disks start affine).
 Eigen::VectorXd MapUnknowns(const ResidualSystem& from, const Eigen::VectorXd& x, const ResidualSystem& to) {
@@ -188,7 +240,7 @@ std::vector<Key> SortedContactKeys(const ResidualSystem& sys) {
 int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Builder& builder,
                       std::vector<int>* rejoin, int min_contacts, double deep_overlap) {
   const std::vector<Key> existing = SortedContactKeys(sys);
-  const Overlaps o = FindOverlaps(sys, x, deep_overlap);
+  const Overlaps o = FindOverlaps(sys, x, deep_overlap, builder.candidates());
   const auto& rattler = sys.rattler();
   const State& ref = sys.reference();
   int added = 0;

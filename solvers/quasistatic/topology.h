@@ -10,6 +10,7 @@
 #include "solvers/quasistatic/quasistatic_solver.h"
 #include "solvers/quasistatic/residual.h"
 #include "solvers/quasistatic/sparse_solver.h"
+#include "src/model/neighbors.h"
 
 namespace granprobe::quasistatic {
 
@@ -20,12 +21,40 @@ inline Key MakeKey(int i, int j, const Int2& k) {
   return {i, j, k[0], k[1]};
 }
 
+// The pairs the contact checks test (AddFormedContacts), kept along a path: those within the
+// checks' cutoff plus a margin at the positions of the last neighbour search, with their
+// image shifts. They stay valid while no other pair can have come within the cutoff:
+// while g·c + 2m·(1 + g) < margin, with m the largest displacement of a disk since that search,
+// g the Frobenius norm of h_s·h⁻¹ − I (h_s the cell then) and c the largest cutoff; a disk
+// whose wrapped position has jumped by a period is followed. The pairs it returns are those
+// of FindPairs, with the same image shifts, in the same order (one image per pair: the cell
+// is more than twice the cutoff and margin across, or the search is done afresh).
+class PairCandidates {
+ public:
+  // The pairs within R_i + R_j + skin at the wrapped reduced positions `wrapped` in `cell`.
+  const std::vector<PairCandidate>& Within(const Cell& cell, const std::vector<Vec2>& wrapped,
+                                           const std::vector<double>& radius, double skin);
+  int searches() const { return searches_; }
+
+ private:
+  bool StillValid(const Cell& cell, const std::vector<Vec2>& wrapped, const std::vector<double>& radius, double skin);
+  std::vector<PairCandidate> candidates_, pairs_;
+  std::vector<Vec2> wrapped_;  // at the last search
+  std::vector<Int2> jump_;     // periods each disk's wrapped position has jumped by since
+  std::vector<double> radius_;
+  Mat2 h_ = Mat2::Zero();
+  double skin_ = -1, margin_ = 0;
+  int searches_ = 0;
+};
+
 // The system of a sub-step: the shared residual over the current rattler set, plus the
 // contacts formed during the sub-step (kept across rebuilds when the rattler set changes).
 class Builder {
  public:
-  Builder(const State& reference, const StepLoad& load, std::vector<bool> rattler)
-      : reference_(reference), load_(load), rattler_(std::move(rattler)) {}
+  // `candidates`, if given, keeps the contact checks' neighbour pairs between sub-steps.
+  Builder(const State& reference, const StepLoad& load, std::vector<bool> rattler,
+          PairCandidates* candidates = nullptr)
+      : reference_(reference), load_(load), rattler_(std::move(rattler)), candidates_(candidates) {}
 
   std::unique_ptr<ResidualSystem> Build() const {
     auto sys = std::make_unique<ResidualSystem>(reference_, load_, rattler_);
@@ -35,6 +64,7 @@ class Builder {
   }
   std::vector<bool>& rattler() { return rattler_; }
   std::vector<ResidualContact>& formed() { return formed_; }
+  PairCandidates* candidates() { return candidates_; }
   // A disk taken out at an iterate keeps the position it had there (reduced coordinates,
   // moving affinely from then on), not its affine position from the reference: back at the
   // latter it would overlap the neighbours that moved meanwhile and look wedged.
@@ -52,6 +82,7 @@ class Builder {
   StepLoad load_;
   std::vector<bool> rattler_;
   std::vector<ResidualContact> formed_;
+  PairCandidates* candidates_ = nullptr;
 };
 
 struct Norms {

@@ -984,7 +984,7 @@ SubstepIteration::SubstepIteration(const State& reference, const std::vector<boo
       kn_(reference.params.kn),
       mu_(reference.params.mu),
       min_contacts_(mu_ > 0 ? 2 : 3),
-      builder_(reference, load, rattler_in) {
+      builder_(reference, load, rattler_in, &ls.pair_candidates) {
   exact_.geometric = o.geometric;
   exact_.fixed_pattern = true;
   sys_ = builder_.Build();

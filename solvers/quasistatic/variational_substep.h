@@ -39,6 +39,7 @@ struct VariationalSolvers {
   VariationalSolvers() { cholesky.set_pattern_reuse(true); }
   CholeskySolver cholesky;
   GmresWorkspace gmres;  // kept between solves
+  PairCandidates pair_candidates;  // the contact checks' neighbour pairs, kept between sub-steps
   // What the factor belongs to: the dof layout (rattler set, stress-controlled components),
   // and within the system it was computed for, each contact's element (open, sticking,
   // sliding, stiff side) and the shifts. A factor of the same layout is kept as long as few

@@ -35,6 +35,12 @@ std::vector<PairCandidate> BruteForce(const Cell& cell, const std::vector<Vec2>&
 
 namespace {
 
+// The distances between the two pairs of opposite faces of the cell with reduced matrix hr.
+Vec2 FaceSpacings(const Mat2& hr) {
+  const double area = hr.determinant();
+  return Vec2(area / hr.col(1).norm(), area / hr.col(0).norm());
+}
+
 // The disks binned in the reduced cell (bins at least the cutoff wide, counting-sorted, so that
 // every pair within the cutoff is in neighbouring bins), with their wrapped reduced
 // coordinates; `brute` when the cell is too small for 3 × 3 bins.
@@ -50,8 +56,7 @@ struct Binning {
   Binning(const Cell& cell, const std::vector<Vec2>& s, double cutoff) {
     const int n = static_cast<int>(s.size());
     hr = cell.reduced_h();
-    const double area = hr.determinant();
-    const Vec2 heights(area / hr.col(1).norm(), area / hr.col(0).norm());
+    const Vec2 heights = FaceSpacings(hr);
     Require(heights.minCoeff() > 2.0 * cutoff,
             "cell too small: a face spacing is below twice the contact cutoff (a pair would touch "
             "through two images)");
@@ -166,6 +171,8 @@ std::vector<PairCandidate> FindPairsWith(const Cell& cell, const std::vector<Vec
   std::sort(out.begin(), out.end(), PairLess);
   return out;
 }
+
+double MinFaceSpacing(const Cell& cell) { return FaceSpacings(cell.reduced_h()).minCoeff(); }
 
 void VerletList::Build(const Cell& cell, const std::vector<Vec2>& s,
                        const std::vector<double>& radius) {

@@ -26,6 +26,10 @@ std::vector<PairCandidate> FindPairsWith(const Cell& cell, const std::vector<Vec
                                          const std::vector<double>& radius, double skin,
                                          const std::vector<bool>& subset);
 
+// The smallest distance between opposite faces of the cell (in its reduced basis): a pair
+// within less than half of it has a single image within that distance.
+double MinFaceSpacing(const Cell& cell);
+
 // Verlet list: candidates within R_i + R_j + skin at build time, valid while no pair can have
 // come into contact. Rebuild when 2·max|h·Δs_i| + ‖h·h_b⁻¹ − I‖·(2R_max + skin) ≥ skin, which
 // bounds the change of every branch vector, including the affine part of a deforming cell.
