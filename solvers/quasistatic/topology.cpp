@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <set>
@@ -244,9 +245,15 @@ int AddFormedContacts(const ResidualSystem& sys, const Eigen::VectorXd& x, Build
   const auto& rattler = sys.rattler();
   const State& ref = sys.reference();
   int added = 0;
+  // The pairs come in ascending key order (FindPairs' order, one image per pair): each is
+  // looked for from where the last one was.
+  auto from = existing.begin();
   for (const PairCandidate& p : o.pairs) {
     if (rattler[p.i] || rattler[p.j]) continue;
-    if (std::binary_search(existing.begin(), existing.end(), MakeKey(p.i, p.j, p.k))) continue;
+    const Key key = MakeKey(p.i, p.j, p.k);
+    if (from != existing.begin() && key < *std::prev(from)) from = existing.begin();
+    from = std::lower_bound(from, existing.end(), key);
+    if (from != existing.end() && *from == key) continue;
     ResidualContact c = sys.MakeContact(p.i, p.j, p.k, 0.0);
     c.branch0 = sys.Branch(x, c);
     c.rot0 = ref.radius[p.i] * sys.Rotation(x, p.i) + ref.radius[p.j] * sys.Rotation(x, p.j);
@@ -422,10 +429,15 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
     std::fill(moved_since.begin(), moved_since.end(), Vec2::Zero());
   };
   find();
+  // Only rattlers are pushed: the passes visit them, not every disk.
+  std::vector<int> rattlers;
+  for (int i = 0; i < n; ++i)
+    if (rattler[i]) rattlers.push_back(i);
+  std::vector<Vec2> push(n, Vec2::Zero());
   for (int pass = 0; pass < kPushPasses && !pairs.empty(); ++pass) {
     const double relax = PushRelax(pass);
     bool moved = false;
-    std::vector<Vec2> push(n, Vec2::Zero());
+    for (int i : rattlers) push[i] = Vec2::Zero();
     for (const PairCandidate& p : pairs) {
       const Vec2 b = st.cell.h() * (st.s[p.j] - st.s[p.i] + p.k.cast<double>());
       const double d = b.norm();
@@ -445,7 +457,7 @@ void SeparateRattlers(State& st, const std::vector<bool>& rattler) {
     }
     if (!moved) break;
     bool refresh = false;
-    for (int i = 0; i < n; ++i) {
+    for (int i : rattlers) {
       if (push[i] == Vec2::Zero()) continue;
       // Unwrapped while the pair list lives (its image shifts refer to these positions).
       st.s[i] += st.cell.ToReduced(Vec2(relax * push[i]));
