@@ -229,21 +229,28 @@ const ResidualSystem::Pattern& ResidualSystem::FixedPattern() const {
     int before[2][2];
     for (int e = 0; e < 2; ++e)
       for (int d = 0; d < 2; ++d) before[e][d] = rows_before[disk[e]][rank_of(disk[e], disk[d])];
+    // The contact's 9 dofs (its disks' components, then the strain), each looked up once, and
+    // the rank of each disk dof among its disk's present ones.
+    int dof[9], dof_rank[6];
+    for (int q = 0; q < 9; ++q) dof[q] = q < 6 ? DiskDof(disk[q / 3], q % 3) : strain_dof_[q - 6];
+    for (int e = 0; e < 2; ++e)
+      for (int c = 0, r = 0; c < 3; ++c) {
+        dof_rank[3 * e + c] = r;
+        r += dof[3 * e + c] >= 0;
+      }
     int* out = &pat->slots[81 * ci];
     for (int q = 0; q < 9; ++q) {
-      const int row = q < 6 ? DiskDof(disk[q / 3], q % 3) : strain_dof_[q - 6];
+      const int row = dof[q];
       if (row < 0) continue;
       for (int s = 0; s < 9; ++s) {
-        const int column = s < 6 ? DiskDof(disk[s / 3], s % 3) : strain_dof_[s - 6];
+        const int column = dof[s];
         if (column < 0) continue;
         if (s >= 6) {
           out[9 * q + s] = slot(row, column);
         } else if (q >= 6) {
           out[9 * q + s] = outer[column] + rows_before[disk[s / 3]].back() + strain_rank[q - 6];
         } else {
-          int dof_rank = 0;
-          for (int c = 0; c < q % 3; ++c) dof_rank += DiskDof(disk[q / 3], c) >= 0;
-          out[9 * q + s] = outer[column] + before[s / 3][q / 3] + dof_rank;
+          out[9 * q + s] = outer[column] + before[s / 3][q / 3] + dof_rank[q];
         }
       }
     }
