@@ -26,15 +26,11 @@ Observation ToObservation(const DemObservation& d, int n) {
 }  // namespace
 
 void RequireReachableDemTolerance(const State& state, double tol) {
-  const double bound = DemToleranceBound(state);
-  if (tol >= bound) return;
-  char buf[400];
-  std::snprintf(buf, sizeof buf,
-                "dem: tol %.3g is below what double precision resolves in this state's positions: K_N.eps.L/P = %.3g P.d "
-                "(L the largest entry of the cell matrix; the explicit engine's residual stalls at 1-2.4 of it); the "
-                "smallest tolerance accepted is %g of it, %.3g P.d",
-                tol, RoundingFloor(state), kDemFloorFactor, bound);
-  throw InputError(buf);
+  RequireResolvableTolerance(tol, DemToleranceBound(state), "dem", "in this state's positions", [&] {
+    return "K_N.eps.L/P = " + FormatNumber(RoundingFloor(state)) +
+           " P.d (L the largest entry of the cell matrix; the explicit engine's residual stalls at 1-2.4 of it), " +
+           FormatNumber(kDemFloorFactor) + " of which is the bound";
+  });
 }
 
 DemSolver::DemSolver(const DemSolverOptions& options) : options_(options) { options_.Validate(); }

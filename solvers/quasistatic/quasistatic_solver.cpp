@@ -333,15 +333,11 @@ namespace {
 // solver's unknowns (IncrementRoundingFloor): below it every sub-step would stall, be halved
 // and fail (20 s on 1400 disks at --tol 1e-12, κ = 10⁴, before this check).
 void RequireReachableTolerance(const State& state, double tol) {
-  const double floor = ReachableToleranceBound(state);
-  if (tol >= floor) return;
-  char buf[400];
-  std::snprintf(buf, sizeof buf,
-                "quasistatic: tol %.3g is below what double precision resolves on this state: %g K_N.eps.d/P = %.3g "
-                "P.d (the solver's residual stalls at 1.8-3 K_N.eps.d/P near an equilibrium); use a tolerance of "
-                "at least %.3g",
-                tol, kIncrementFloorFactor, floor, floor);
-  throw InputError(buf);
+  RequireResolvableTolerance(tol, ReachableToleranceBound(state), "quasistatic", "on this state", [&] {
+    return "K_N.eps.d/P = " + FormatNumber(IncrementRoundingFloor(state)) +
+           " P.d (d the largest diameter; the solver's residual stalls at 1.8-3 of it near an equilibrium), " +
+           FormatNumber(kIncrementFloorFactor) + " of which is the bound";
+  });
 }
 
 // The checks of a solve's inputs (InputError naming what is wrong).

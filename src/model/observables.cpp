@@ -1,11 +1,13 @@
 #include "src/model/observables.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 
 #include "src/model/contact_law.h"
 #include "src/model/contacts.h"
+#include "src/model/error.h"
 
 namespace granprobe {
 
@@ -98,6 +100,15 @@ double IncrementRoundingFloor(const State& state) {
   double r = 0;
   for (double x : state.radius) r = std::max(r, x);
   return state.params.kn * std::numeric_limits<double>::epsilon() * 2 * r / state.params.pressure;
+}
+
+void RequireResolvableTolerance(double tol, double bound, const char* engine, const char* where,
+                                const std::function<std::string()>& floor) {
+  if (tol >= bound) return;
+  char head[160], tail[96];
+  std::snprintf(head, sizeof head, "%s: tol %.3g is below what double precision resolves %s: ", engine, tol, where);
+  std::snprintf(tail, sizeof tail, "; the smallest tolerance accepted is %.3g P.d", bound);
+  throw InputError(head + floor() + tail);
 }
 
 double RoundingFloor(const State& state) {

@@ -2,6 +2,8 @@
 // coordination, rattlers, equilibrium residuals. Stresses compressive positive, in units of P;
 // 3-vectors (x11, x22, √2·x12).
 #pragma once
+#include <functional>
+#include <string>
 #include <vector>
 
 #include "src/model/state.h"
@@ -94,6 +96,13 @@ inline double ReachableToleranceBound(const State& state) {
 // a tolerance may or may not be reached, depending on the state.)
 constexpr double kDemFloorFactor = 0.5;
 inline double DemToleranceBound(const State& state) { return kDemFloorFactor * RoundingFloor(state); }
+
+// Each engine's refusal of a tolerance below its bound (ReachableToleranceBound,
+// DemToleranceBound): unless tol ≥ bound, InputError "<engine>: tol T is below what double
+// precision resolves <where>: <floor>; the smallest tolerance accepted is B P.d", `floor()`
+// naming the rounding floor the bound comes from (composed for the message only).
+void RequireResolvableTolerance(double tol, double bound, const char* engine, const char* where,
+                                const std::function<std::string()>& floor);
 
 double SlidingFraction(const State& state);
 
