@@ -55,6 +55,17 @@ State CompressedPacking(double mu) {
   return st;
 }
 
+// An enthalpy minimum of n disks (random gas at φ = 0.4, seed `seed`) at κ = 10⁴, to `tol`.
+State MinimizedPacking(int n, std::uint64_t seed, double tol) {
+  Parameters p;
+  p.kn = p.kt = 1e4;
+  State st = testing::RandomGas(n, 0.4, seed, p);
+  EnthalpyMinimizationOptions mo;
+  mo.tol = tol;
+  MinimizeEnthalpy(st, mo);
+  return st;
+}
+
 // Max |E(t) − E(0)| / E(0) over a run of fixed physical duration.
 double EnergyDrift(const State& st, double dt_fraction, double duration, Vec2* momentum_change) {
   DemOptions o;
@@ -216,12 +227,7 @@ TEST(DemEngine, DisplacementsBelowThePositionSpacingAccumulate) {
 // minimum, μ = 0.3 switched on) relaxes to 3·10⁻¹⁰ at every amplitude. With the rounded drift
 // the first amplitude stalled at 5.4·10⁻¹⁰ for 2·10⁵ steps; now each takes about 1 700.
 TEST(DemEngine, ProbeRelaxesBelowTheOldRoundingFloor) {
-  Parameters p;
-  p.kn = p.kt = 1e4;
-  State st = testing::RandomGas(250, 0.4, 7, p);
-  EnthalpyMinimizationOptions mo;
-  mo.tol = 1e-11;
-  MinimizeEnthalpy(st, mo);
+  State st = MinimizedPacking(250, 7, 1e-11);
   st.params.mu = 0.3;
   for (Contact& c : st.contacts) c.delta = 0.0;
   EvaluateContacts(st);
@@ -248,12 +254,7 @@ TEST(DemEngine, ProbeRelaxesBelowTheOldRoundingFloor) {
 // and such a tolerance ran until the step budget (16 s at 1 400 disks for 3·10⁵ steps). Four
 // times the floor is reached from a perturbed state.
 TEST(DemEngine, RefusesAToleranceBelowTheRoundingOfItsPositions) {
-  Parameters p;
-  p.kn = p.kt = 1e4;
-  State st = testing::RandomGas(120, 0.4, 3, p);
-  EnthalpyMinimizationOptions mo;
-  mo.tol = 1e-9;
-  MinimizeEnthalpy(st, mo);
+  State st = MinimizedPacking(120, 3, 1e-9);
   st.s[7] += Vec2(1e-7, 0);  // out of equilibrium: the engine must step
   EvaluateContacts(st);
   const State given = st;
