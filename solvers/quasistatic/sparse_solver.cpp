@@ -130,12 +130,11 @@ const char* ToString(FactorStatus status) {
 namespace {
 
 // y ← (L·Lᵀ)⁻¹ y for a supernodal factor, its blocks' values in `lx` (the layout of f.x, here
-// in single precision) and the reciprocals of its diagonal in `inv_diag`; work: f.maxesize
-// entries. Supernode s holds the columns super[s] … super[s+1]−1 of L at the rows
+// in single precision) and the reciprocals of its diagonal in `inv_diag`; `work`: as many
+// entries as the most rows below a diagonal block. Supernode s holds the columns super[s] … super[s+1]−1 of L at the rows
 // s[pi[s]] … s[pi[s+1]−1] (its own columns first), column by column from px[s], the diagonal
-// block lower triangular. The rows below the diagonal block are gathered into `work` (as many
-// entries as the most rows below a diagonal block) once per supernode, and four columns are
-// applied per pass over them.
+// block lower triangular. The rows below the diagonal block are gathered into `work` once per
+// supernode, and four columns are applied per pass over them.
 void SupernodalSolve(const cholmod_factor& f, const float* lx, const double* inv_diag, double* y, double* work) {
   const int* super = static_cast<const int*>(f.super);
   const int* pi = static_cast<const int*>(f.pi);
